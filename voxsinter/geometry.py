@@ -1,0 +1,178 @@
+"""Closed-form geometry of a pair of spheres (MODEL.md section 6), vectorised over pairs.
+
+For spheres i, j with radii R_i, R_j and centre distance D = CDIST:
+
+* radical plane at d_ij = (R_i^2 - R_j^2 + D^2) / (2 D) from x_i along e_ij, d_ji = D - d_ij;
+* contact radius a = sqrt(R_i^2 - d_ij^2), written in the product form
+  a = sqrt((R_i+R_j-D)(R_i+R_j+D)(D-R_i+R_j)(D+R_i-R_j)) / (2 D) to avoid cancellation;
+* cap of i = the part of ball i beyond the radical plane (inside j), height
+  h_i = R_i - d_ij = (R_j - R_i + D)(R_i + R_j - D) / (2 D), volume pi h^2 (3R - h) / 3,
+  area 2 pi R h; the lens (ball i intersected with ball j) is cap_i + cap_j.
+
+Regimes, all finite:
+
+* apart or tangent (D >= R_i + R_j): a = 0, no caps, lens 0;
+* overlapping (|R_i - R_j| < D < R_i + R_j): as above;
+* one inside the other (D <= |R_i - R_j|): a = 0, the smaller ball is one whole cap (h = 2R)
+  and the lens is the smaller ball; the radical plane lies outside both balls (power-diagram
+  ownership gives the larger particle everything);
+* concentric (D = 0): d_ij = d_ji = 0; for equal radii the tie goes to i (j is the contained one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "PairGeometry",
+    "cap_area",
+    "cap_volume",
+    "lens_volume",
+    "pair_geometry",
+    "sphere_volume",
+]
+
+
+def sphere_volume(r):
+    """Volume 4/3 pi r^3."""
+    r = np.asarray(r, dtype=np.float64)
+    return 4.0 / 3.0 * np.pi * r**3
+
+
+def cap_volume(r, h):
+    """Volume of a spherical cap of height h (0 <= h <= 2r) of a ball of radius r."""
+    r = np.asarray(r, dtype=np.float64)
+    h = np.clip(np.asarray(h, dtype=np.float64), 0.0, 2.0 * r)
+    return np.pi * h * h * (3.0 * r - h) / 3.0
+
+
+def cap_area(r, h):
+    """Curved area 2 pi r h of a spherical cap of height h."""
+    r = np.asarray(r, dtype=np.float64)
+    h = np.clip(np.asarray(h, dtype=np.float64), 0.0, 2.0 * r)
+    return 2.0 * np.pi * r * h
+
+
+def lens_volume(ri, rj, dist):
+    """Volume of the intersection of two balls (the textbook lens formula, any regime).
+
+    Notes
+    -----
+    For |R_i - R_j| < D < R_i + R_j:
+    V = pi (R_i + R_j - D)^2 (D^2 + 2 D (R_i + R_j) - 3 (R_i - R_j)^2) / (12 D).
+    It is an independent check of cap_i + cap_j.
+    """
+    ri, rj, d = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (ri, rj, dist)))
+    out = np.zeros(ri.shape)
+    s = ri + rj
+    over = (d < s) & (d > np.abs(ri - rj))
+    inside = d <= np.abs(ri - rj)
+    dd = np.where(over, d, 1.0)
+    out[over] = (
+        np.pi * (s - dd) ** 2 * (dd**2 + 2 * dd * s - 3 * (ri - rj) ** 2) / (12 * dd)
+    )[over]
+    out[inside] = sphere_volume(np.minimum(ri, rj))[inside]
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class PairGeometry:
+    """Geometry of pairs of spheres; every field is an array of the broadcast pair shape.
+
+    Attributes
+    ----------
+    d_ij, d_ji : ndarray
+        Signed distances from x_i (resp. x_j) to the radical plane along e_ij (resp. -e_ij).
+    contact_radius, contact_area : ndarray
+        a_ij and pi a_ij^2 (0 unless the spheres overlap properly).
+    cap_height_i, cap_height_j : ndarray
+        Heights of the parts of ball i (j) beyond the radical plane, in [0, 2R].
+    cap_area_i, cap_area_j, cap_volume_i, cap_volume_j : ndarray
+        Curved areas and volumes of those caps.
+    lens_volume : ndarray
+        Volume of ball i intersected with ball j (= cap_volume_i + cap_volume_j).
+    overlapping : ndarray of bool
+        |R_i - R_j| < D < R_i + R_j (a real contact disc).
+    contained : ndarray of bool
+        D <= |R_i - R_j| (one ball inside the other).
+    """
+
+    d_ij: np.ndarray
+    d_ji: np.ndarray
+    contact_radius: np.ndarray
+    contact_area: np.ndarray
+    cap_height_i: np.ndarray
+    cap_height_j: np.ndarray
+    cap_area_i: np.ndarray
+    cap_area_j: np.ndarray
+    cap_volume_i: np.ndarray
+    cap_volume_j: np.ndarray
+    lens_volume: np.ndarray
+    overlapping: np.ndarray
+    contained: np.ndarray
+
+
+def pair_geometry(ri, rj, dist) -> PairGeometry:
+    """Radical-plane geometry of sphere pairs.
+
+    Parameters
+    ----------
+    ri, rj : array_like
+        Radii (> 0), broadcastable against each other and ``dist``.
+    dist : array_like
+        Centre distances CDIST (>= 0).
+
+    Returns
+    -------
+    PairGeometry
+
+    Examples
+    --------
+    >>> g = pair_geometry(1.0, 1.0, 1.0)
+    >>> float(g.d_ij), round(float(g.contact_radius) ** 2, 12), round(float(g.cap_height_i), 12)
+    (0.5, 0.75, 0.5)
+    """
+    ri, rj, d = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (ri, rj, dist)))
+    if np.any(~np.isfinite(ri) | ~np.isfinite(rj) | ~np.isfinite(d)):
+        raise ValueError("pair_geometry needs finite radii and distances")
+    if np.any(ri <= 0) or np.any(rj <= 0):
+        raise ValueError("pair_geometry needs radii > 0")
+    if np.any(d < 0):
+        raise ValueError("pair_geometry needs distances >= 0")
+    s = ri + rj
+    diff = ri - rj
+    concentric = d == 0
+    dd = np.where(concentric, 1.0, d)
+    d_ij = np.where(concentric, 0.0, (ri * ri - rj * rj + d * d) / (2 * dd))
+    d_ji = np.where(concentric, 0.0, d - d_ij)
+    overlapping = (d < s) & (d > np.abs(diff))
+    contained = d <= np.abs(diff)
+    # product forms: no cancellation for tiny overlaps or very unequal radii
+    a2 = (s - d) * (s + d) * (d - diff) * (d + diff) / (4 * dd * dd)
+    a = np.where(overlapping, np.sqrt(np.clip(a2, 0.0, None)), 0.0)
+    h_i = np.where(overlapping, (d - diff) * (s - d) / (2 * dd), 0.0)
+    h_j = np.where(overlapping, (d + diff) * (s - d) / (2 * dd), 0.0)
+    # contained: the smaller ball (j on a tie) is one whole cap
+    j_inside = contained & (rj <= ri)
+    i_inside = contained & ~j_inside
+    h_i = np.where(i_inside, 2 * ri, np.clip(h_i, 0.0, 2 * ri))
+    h_j = np.where(j_inside, 2 * rj, np.clip(h_j, 0.0, 2 * rj))
+    v_i = cap_volume(ri, h_i)
+    v_j = cap_volume(rj, h_j)
+    return PairGeometry(
+        d_ij=d_ij,
+        d_ji=d_ji,
+        contact_radius=a,
+        contact_area=np.pi * a * a,
+        cap_height_i=h_i,
+        cap_height_j=h_j,
+        cap_area_i=cap_area(ri, h_i),
+        cap_area_j=cap_area(rj, h_j),
+        cap_volume_i=v_i,
+        cap_volume_j=v_j,
+        lens_volume=v_i + v_j,
+        overlapping=overlapping,
+        contained=contained,
+    )

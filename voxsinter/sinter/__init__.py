@@ -1,0 +1,1 @@
+"""Sintering models: isotropic contact flattening and Local Particle Rearrangement."""
