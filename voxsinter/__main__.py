@@ -1,0 +1,5 @@
+import sys
+
+from voxsinter.cli import main
+
+sys.exit(main())
