@@ -93,7 +93,7 @@ def _optional(inner):
 
 
 def _path_or_none(key, v):
-    if v is None or v == "":
+    if v is None or v == "" or v == "none":
         return None
     if not isinstance(v, str):
         raise SceneError(f"{key} must be a file path (string), got {v!r}")
