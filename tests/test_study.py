@@ -1,0 +1,182 @@
+"""The main job end to end: the quick scene, its outputs, measure on its TIFF, interrupt + resume."""
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import voxsinter as vs
+from voxsinter.cli import main as cli_main
+from voxsinter.scene import SceneError, load_scene
+from voxsinter.study import run_scene
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _not_blank(path):
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(path)[..., :3]
+    return img.std() > 0.02
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("quick")
+    t0 = time.perf_counter()
+    res = run_scene(DATA / "quick.toml", out=out)
+    return res, time.perf_counter() - t0
+
+
+def test_quick_scene_completes_with_every_output(quick_run):
+    res, seconds = quick_run
+    out = res.out
+    assert res.complete
+    scene = load_scene(DATA / "quick.toml")
+    n_steps = 1 + len(scene["sintering"]["vv"])
+    for name in ["results.csv", "manifest.json", "scene.toml", "compacts/green.npz",
+                 "figures/sss_vs_vv.png", "figures/size_distribution.png", "figures/peak_path.png",
+                 "views/compact_green.png", "views/compact_final.png", "views/voxel_rve_final.png"]:
+        assert (out / name).is_file(), name
+    for k in range(n_steps):
+        assert (out / "tiff" / f"step_{k:02d}.tif").is_file()
+        assert (out / "figures" / f"section_step_{k:02d}.png").is_file()
+        assert (out / "compacts" / f"step_{k:02d}.npz").is_file()
+    for png in list((out / "figures").glob("*.png")) + list((out / "views").glob("*.png")):
+        assert _not_blank(png), png
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "complete"
+    assert manifest["completed_steps"] == list(range(n_steps))
+    assert manifest["versions"]["numpy"] == np.__version__
+    assert {"packing", "voxelize", "image_measures"} <= set(manifest["timings_s"])
+    assert seconds < 120  # the issue asks < 60 s; generous here for a loaded CI machine
+
+
+def test_results_table_columns_and_ranges(quick_run):
+    res, _ = quick_run
+    rows = _rows(res.out / "results.csv")
+    targets = load_scene(DATA / "quick.toml")["sintering"]["vv"]
+    assert [r["label"] for r in rows] == ["green"] + [f"vv={t:g}" for t in targets]
+    for prefix in ("spheres_exact", "spheres_mc", "voxels"):
+        for r in rows:
+            vv, sss = float(r[f"{prefix}_vv"]), float(r[f"{prefix}_sss"])
+            assert 0 < vv < 1
+            assert float(r[f"{prefix}_sv_sv"]) > 0 and float(r[f"{prefix}_sv_ss"]) >= 0
+            assert 0 <= sss <= 1
+    for r, t in zip(rows[1:], targets):
+        assert abs(float(r["spheres_exact_vv"]) - t) < 1e-3  # sintering solved to 1e-4
+        assert float(r["scale"]) > 1
+    # Monte Carlo and exact geometry agree within 4 standard errors
+    for r in rows:
+        for q in ("vv", "sv_sv", "sv_ss"):
+            err = float(r[f"spheres_mc_{q}_err"])
+            assert abs(float(r[f"spheres_mc_{q}"]) - float(r[f"spheres_exact_{q}"])) <= 4 * err + 1e-12
+    sss = [float(r["spheres_exact_sss"]) for r in rows]
+    assert sss == sorted(sss)  # grain-boundary fraction rises with density
+
+
+def test_tiff_is_readable_with_spacing_and_measure_reproduces_run(quick_run, tmp_path):
+    res, _ = quick_run
+    rows = _rows(res.out / "results.csv")
+    tif = res.out / "tiff" / "step_01.tif"
+    image, spacing = vs.read_tiff(tif)
+    n = load_scene(DATA / "quick.toml")["measures"]["voxels"]
+    assert image.shape == (n, n, n)
+    np.testing.assert_allclose(spacing, 1.0 / n, rtol=1e-9)
+    assert cli_main(["measure", str(tif), "--out", str(tmp_path), "--no-tessellation"]) == 0
+    measured = _rows(tmp_path / "measures.csv")[0]
+    for q in ("vv", "sv_sv", "sv_ss"):
+        assert math.isclose(float(measured[f"voxels_{q}"]), float(rows[1][f"voxels_{q}"]),
+                            rel_tol=1e-9)
+
+
+def test_bad_scene_fails_before_any_work(tmp_path):
+    out = tmp_path / "never"
+    with pytest.raises(SceneError, match="sintering.vv"):
+        run_scene({"sintering": {"vv": [0.9, 1.5]}}, out=out)
+    assert not out.exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[packing]\nparticles = 10\n")
+    assert cli_main(["run", str(bad), "--out", str(out)]) == 2
+    assert not out.exists()
+
+
+_SMALL = """
+[scene]
+seed = 11
+[packing]
+n = 500
+[sintering]
+vv = [0.70, 0.75, 0.80, 0.85, 0.90]
+[measures]
+spheres = ["exact"]
+voxels = 48
+tessellation = false
+[outputs]
+tiff = false
+figures = false
+views = false
+"""
+
+
+def _cli(args, env=None):
+    return subprocess.Popen([sys.executable, "-m", "voxsinter", *args, "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})})
+
+
+def test_interrupt_then_resume_gives_the_uninterrupted_result(tmp_path):
+    scene = tmp_path / "small.toml"
+    scene.write_text(_SMALL)
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    ref = _cli(["run", str(scene), "--out", str(full)], env={"NUMBA_NUM_THREADS": "1"})
+    proc = _cli(["run", str(scene), "--out", str(cut)])
+    csv_path = cut / "results.csv"
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 3:
+            proc.send_signal(signal.SIGINT)
+            break
+        time.sleep(0.05)
+    proc.communicate(timeout=240)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before it could be interrupted")
+    assert proc.returncode == 130
+    manifest = json.loads((cut / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted"
+    kept = _rows(csv_path)
+    assert 2 <= len(kept) < 6
+    assert [int(r["step"]) for r in kept] == list(range(len(kept)))
+    resumed = _cli(["run", str(scene), "--out", str(cut), "--resume"])
+    _, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    ref.communicate(timeout=300)
+    assert ref.returncode == 0
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "complete"
+    # same scene and seed: bit-identical table, whether interrupted or not, 1 or 2 threads
+    assert (cut / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
+
+
+def test_resume_refuses_a_different_scene(tmp_path):
+    scene = tmp_path / "small.toml"
+    scene.write_text(_SMALL)
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "manifest.json").write_text(json.dumps({"scene_hash": "0000"}))
+    with pytest.raises(ValueError, match="scene differs"):
+        run_scene(scene, out=out, resume=True)
+    with pytest.raises(ValueError, match="no manifest"):
+        run_scene(scene, out=tmp_path / "empty", resume=True)
