@@ -1,0 +1,1 @@
+"""voxsinter benchmark suite: run with ``python -m benchmarks [--quick]``."""

@@ -1,0 +1,56 @@
+"""Helpers shared by the benchmark scripts: timing, CSV writing, machine description."""
+
+from __future__ import annotations
+
+import csv
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def timed(fn, *args, repeats=3, warmup=True, **kwargs):
+    """(median seconds, first-call seconds, result): the first call (JIT) is timed apart."""
+    t0 = time.perf_counter()
+    result = fn(*args, **kwargs)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats if warmup else 0):
+        t0 = time.perf_counter()
+        result = fn(*args, **kwargs)
+        times.append(time.perf_counter() - t0)
+    return (statistics.median(times) if times else first), first, result
+
+
+def write_csv(name: str, rows: list[dict]) -> Path:
+    """Write rows to benchmarks/results/<name>.csv (columns = union of keys, in order)."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    path = RESULTS / f"{name}.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def machine() -> str:
+    """One line naming this machine (for the summary)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), "")
+    except OSError:
+        model = platform.processor()
+    mem = ""
+    try:
+        with open("/proc/meminfo") as fh:
+            kb = int(next(ln for ln in fh if ln.startswith("MemTotal")).split()[1])
+            mem = f", {kb / 1024**2:.0f} GiB"
+    except (OSError, StopIteration):
+        pass
+    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores{mem}, {model}".strip(", ")
