@@ -1,0 +1,377 @@
+"""Sparse assembly and linear solvers for Local Particle Rearrangement (MODEL.md section 6).
+
+Private helpers of :mod:`voxsinter.sinter.lpr`. Everything is vectorised over contacts: one
+12 x 12 block per contact, stored as its four 6 x 6 particle blocks (ii, ij, ji = ij^T, jj) and
+written straight into a block-sparse (BSR, 6 x 6 blocks) matrix, without a Python loop per contact.
+
+Unknowns per particle k: u_k = (v_k, w_k) (linear and angular velocity). For a contact (i, j)
+with unit normal e = e_ij, radical-plane distances d_ij, d_ji, area weight A and the skew matrix
+E = [e]_x (E y = e x y), the relative velocity of j with respect to i at the contact centre is
+
+    dv = v_j - v_i - (d_ji w_j + d_ij w_i) x e = B u,   B = [-I, d_ij E, I, d_ji E]   (3 x 12),
+
+and the contact dissipation is 1/2 A [mu_n (dv.e + V0)^2 + mu_t |dv_t|^2]
+= 1/2 u^T K_c u - b_c^T u + const with
+
+    K_c = A B^T M B,   M = mu_n e e^T + mu_t (I - e e^T),   b_c = -A mu_n V0 B^T e.
+
+With E e = 0, E^T = -E and E^2 = e e^T - I (P = I - e e^T) the 6 x 6 blocks are
+
+    K_ii = A [[M, -mu_t d_ij E], [mu_t d_ij E, mu_t d_ij^2 P]]
+    K_jj = A [[M,  mu_t d_ji E], [-mu_t d_ji E, mu_t d_ji^2 P]]
+    K_ij = A [[-M, -mu_t d_ji E], [-mu_t d_ij E, mu_t d_ij d_ji P]],   K_ji = K_ij^T
+
+and b_c puts +A mu_n V0 e on v_i and -A mu_n V0 e on v_j (no moment: B^T e has no rotation part).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = [
+    "LPRSolveError",
+    "SolveInfo",
+    "assemble",
+    "contact_forces",
+    "rigid_modes",
+    "solve",
+]
+
+
+class LPRSolveError(RuntimeError):
+    """An LPR velocity solve failed: residual above tolerance or a non-finite velocity.
+
+    Attributes
+    ----------
+    residual : float
+        Relative residual ||K x - b|| / ||b|| reached (nan when the solve produced NaN/inf).
+    solver : str
+        Solver used ("direct", "cg" or "amg").
+    """
+
+    def __init__(self, message: str, *, residual: float = float("nan"), solver: str = ""):
+        super().__init__(message)
+        self.residual = residual
+        self.solver = solver
+
+
+@dataclass(frozen=True, slots=True)
+class SolveInfo:
+    """Diagnostics of one linear solve.
+
+    Attributes
+    ----------
+    solver : str
+        "direct", "cg" or "amg" (the one actually used).
+    residual : float
+        Relative residual ||K x - b|| / ||b|| of the (regularised) system solved (0 if b = 0).
+    iterations : int
+        CG iterations (1 for the direct solve, 0 when there was nothing to solve).
+    seconds : float
+        Wall time of the solve, preconditioner set-up included.
+    setup_seconds : float
+        Part of ``seconds`` spent factorising / building the preconditioner (0 when reused).
+    n_unknowns : int
+        Size of the reduced system (6 per free particle).
+    """
+
+    solver: str
+    residual: float
+    iterations: int
+    seconds: float
+    setup_seconds: float
+    n_unknowns: int
+
+
+def skew(e: np.ndarray) -> np.ndarray:
+    """(m, 3, 3) cross-product matrices [e]_x with [e]_x y = e x y."""
+    m = len(e)
+    out = np.zeros((m, 3, 3))
+    out[:, 0, 1] = -e[:, 2]
+    out[:, 0, 2] = e[:, 1]
+    out[:, 1, 0] = e[:, 2]
+    out[:, 1, 2] = -e[:, 0]
+    out[:, 2, 0] = -e[:, 1]
+    out[:, 2, 1] = e[:, 0]
+    return out
+
+
+def contact_blocks(normal, d_ij, d_ji, weight, mu_n, mu_t):
+    """The 6 x 6 blocks K_ii, K_jj, K_ij of every contact, each (m, 6, 6) (module docstring)."""
+    e = np.asarray(normal, dtype=np.float64)
+    m = len(e)
+    eye = np.eye(3)
+    ee = e[:, :, None] * e[:, None, :]
+    P = eye - ee
+    M = mu_n * ee + mu_t * P
+    E = skew(e)
+    a = np.asarray(weight, dtype=np.float64)[:, None, None]
+    dij = np.asarray(d_ij, dtype=np.float64)[:, None, None]
+    dji = np.asarray(d_ji, dtype=np.float64)[:, None, None]
+    kii = np.empty((m, 6, 6))
+    kjj = np.empty((m, 6, 6))
+    kij = np.empty((m, 6, 6))
+    aM = a * M
+    aE = a * mu_t * E
+    aP = a * mu_t * P
+    kii[:, :3, :3] = aM
+    kii[:, :3, 3:] = -dij * aE
+    kii[:, 3:, :3] = dij * aE
+    kii[:, 3:, 3:] = dij * dij * aP
+    kjj[:, :3, :3] = aM
+    kjj[:, :3, 3:] = dji * aE
+    kjj[:, 3:, :3] = -dji * aE
+    kjj[:, 3:, 3:] = dji * dji * aP
+    kij[:, :3, :3] = -aM
+    kij[:, :3, 3:] = -dji * aE
+    kij[:, 3:, :3] = -dij * aE
+    kij[:, 3:, 3:] = dij * dji * aP
+    return kii, kjj, kij
+
+
+def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0):
+    """Reduced stiffness K (BSR, 6 x 6 blocks) and right-hand side b over the free particles.
+
+    Parameters
+    ----------
+    n : int
+        Number of particles.
+    i, j : (m,) int
+        Contact pairs (i != j, each unordered pair at most once).
+    normal : (m, 3) float
+        Unit vectors e_ij.
+    d_ij, d_ji : (m,) float
+        Radical-plane distances from x_i and x_j.
+    weight : (m,) float
+        Contact weights A_ij (contact areas, or 1 for unweighted contacts; 0 switches a pair off).
+    v0 : (m,) float
+        Free sintering velocities V0_ij.
+    mu_n, mu_t : float
+        Normal and tangential viscosities.
+    free : (n,) bool
+        Particles whose 6 velocities are unknowns; the others are held at v = w = 0 (their rows
+        and columns are dropped, their contacts still load the free partners).
+    drag : float or (n,) float
+        Rotational drag c added to the angular-velocity diagonal (c |w|^2 / 2 in Phi).
+
+    Returns
+    -------
+    K : (6 f, 6 f) scipy.sparse.bsr_matrix
+        Symmetric positive semi-definite (definite when the drag and the anchors remove every
+        zero mode); f = free.sum().
+    b : (6 f,) ndarray
+    index : (n,) int64
+        Row block of each particle in K, -1 for held particles.
+    """
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    free = np.asarray(free, dtype=bool)
+    index = np.full(n, -1, dtype=np.int64)
+    nf = int(free.sum())
+    index[free] = np.arange(nf)
+    w = np.asarray(weight, dtype=np.float64)
+    live = w > 0
+    live &= free[i] | free[j]
+    i, j = i[live], j[live]
+    e = np.asarray(normal, dtype=np.float64)[live]
+    dij = np.asarray(d_ij, dtype=np.float64)[live]
+    dji = np.asarray(d_ji, dtype=np.float64)[live]
+    w = w[live]
+    v0 = np.asarray(v0, dtype=np.float64)[live]
+    kii, kjj, kij = contact_blocks(e, dij, dji, w, mu_n, mu_t)
+    ri, rj = index[i], index[j]
+    # diagonal blocks: sum over contacts
+    diag = np.zeros((nf, 36))
+    fi, fj = ri >= 0, rj >= 0
+    for rows, blocks, mask in ((ri, kii, fi), (rj, kjj, fj)):
+        for c in range(36):
+            diag[:, c] += np.bincount(rows[mask], weights=blocks[mask].reshape(-1, 36)[:, c],
+                                      minlength=nf)
+    diag = diag.reshape(nf, 6, 6)
+    drag = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n,))[free]
+    idx = np.arange(3, 6)
+    diag[:, idx, idx] += drag[:, None]
+    both = fi & fj
+    kij = kij[both]
+    brow = np.concatenate([np.arange(nf), ri[both], rj[both]])
+    bcol = np.concatenate([np.arange(nf), rj[both], ri[both]])
+    data = np.concatenate([diag, kij, kij.transpose(0, 2, 1)])
+    order = np.lexsort((bcol, brow))
+    indptr = np.zeros(nf + 1, dtype=np.int64)
+    np.cumsum(np.bincount(brow, minlength=nf), out=indptr[1:])
+    K = sp.bsr_matrix((data[order], bcol[order], indptr), shape=(6 * nf, 6 * nf))
+    # right-hand side
+    f = (w * mu_n * v0)[:, None] * e  # (m, 3)
+    b = np.zeros((nf, 6))
+    for c in range(3):
+        b[:, c] += np.bincount(ri[fi], weights=f[fi, c], minlength=nf)
+        b[:, c] -= np.bincount(rj[fj], weights=f[fj, c], minlength=nf)
+    return K, b.reshape(-1), index
+
+
+def relative_velocity(u, i, j, normal, d_ij, d_ji):
+    """(m, 3) dv = v_j - v_i - (d_ji w_j + d_ij w_i) x e_ij for velocities u (n, 6)."""
+    v, w = u[:, :3], u[:, 3:]
+    rot = d_ji[:, None] * w[j] + d_ij[:, None] * w[i]
+    return v[j] - v[i] - np.cross(rot, normal)
+
+
+def contact_forces(u, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t):
+    """(m, 3) forces F_ij = A [mu_n (dv_n + V0 e) + mu_t dv_t] on i from j (F_ji = -F_ij)."""
+    dv = relative_velocity(u, i, j, normal, d_ij, d_ji)
+    dvn = np.einsum("mk,mk->m", dv, normal)
+    dvt = dv - dvn[:, None] * normal
+    return weight[:, None] * (mu_n * (dvn + v0)[:, None] * normal + mu_t * dvt)
+
+
+def rigid_modes(centers: np.ndarray) -> np.ndarray:
+    """(6 f, 6) rigid-body modes (3 translations, 3 rotations about the centroid) of particles."""
+    f = len(centers)
+    x = centers - centers.mean(axis=0) if f else centers
+    B = np.zeros((f, 6, 6))
+    for a in range(3):
+        B[:, a, a] = 1.0
+        om = np.zeros(3)
+        om[a] = 1.0
+        B[:, :3, 3 + a] = np.cross(om, x)
+        B[:, 3 + a, 3 + a] = 1.0
+    return B.reshape(6 * f, 6)
+
+
+def block_jacobi(K: sp.bsr_matrix) -> sp.bsr_matrix:
+    """Block-diagonal inverse of the 6 x 6 diagonal blocks of K (BSR)."""
+    nb = K.shape[0] // 6
+    diag = np.zeros((nb, 6, 6))
+    rows = np.repeat(np.arange(nb), np.diff(K.indptr))
+    on = K.indices == rows
+    diag[rows[on]] = K.data[on]
+    # pinv-like safety: blocks are SPD once the drag is in; fall back to a tiny shift otherwise
+    scale = np.maximum(np.abs(np.trace(diag, axis1=1, axis2=2)) / 6.0, np.finfo(float).tiny)
+    try:
+        inv = np.linalg.inv(diag)
+    except np.linalg.LinAlgError:
+        inv = np.linalg.inv(diag + 1e-14 * scale[:, None, None] * np.eye(6))
+    return sp.bsr_matrix((inv, np.arange(nb), np.arange(nb + 1)), shape=K.shape)
+
+
+class AMGCache:
+    """A pyamg hierarchy kept between steps while the matrix pattern stays the same."""
+
+    __slots__ = ("iters0", "key", "ml")
+
+    def __init__(self):
+        self.ml = None
+        self.key = None
+        self.iters0 = None
+
+
+def _cg(K, b, x0, M, tol, maxiter):
+    count = [0]
+
+    def cb(_xk):
+        count[0] += 1
+
+    x, _ = spla.cg(K, b, x0=x0, rtol=tol, atol=0.0, maxiter=maxiter, M=M, callback=cb)
+    return x, count[0]
+
+
+def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None, maxiter=None):
+    """Solve K x = b and check it.
+
+    Parameters
+    ----------
+    K : (N, N) BSR matrix (6 x 6 blocks), symmetric positive definite.
+    b : (N,) ndarray
+    solver : {"direct", "cg", "amg"}
+        "direct": SuperLU (``splu``) with the MMD_AT_PLUS_A ordering (symmetric pattern), one
+        step of iterative refinement. "cg": conjugate gradients with the block-Jacobi (6 x 6)
+        preconditioner. "amg": CG preconditioned by one V-cycle of pyamg smoothed aggregation on
+        6 x 6 blocks, with the 6 rigid-body modes of the particles as near-null space and
+        ``coarse_solver="splu"``.
+    tol : float
+        Required relative residual ||K x - b|| / ||b||.
+    x0 : (N,) ndarray, optional
+        Warm start for the iterative solvers.
+    centers : (N / 6, 3) ndarray
+        Particle centres (rigid-body modes for AMG).
+    cache : AMGCache, optional
+        Reuses the AMG hierarchy while ``cache.key`` matches (rebuilt if iterations double).
+
+    Returns
+    -------
+    x : (N,) ndarray
+    info : SolveInfo
+
+    Raises
+    ------
+    LPRSolveError
+        Residual above ``tol`` or a non-finite solution.
+    """
+    N = K.shape[0]
+    t0 = time.perf_counter()
+    bnorm = float(np.linalg.norm(b))
+    if N == 0 or bnorm == 0.0:
+        return np.zeros(N), SolveInfo(solver, 0.0, 0, time.perf_counter() - t0, 0.0, N)
+    if maxiter is None:
+        maxiter = max(1000, min(N, 20000))
+    setup = 0.0
+    its = 0
+    with np.errstate(all="ignore"):
+        if solver == "direct":
+            A = K.tocsc()
+            lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                           options={"SymmetricMode": True})
+            setup = time.perf_counter() - t0
+            x = lu.solve(b)
+            r = b - A @ x
+            x = x + lu.solve(r)  # one step of iterative refinement
+            its = 1
+        elif solver == "cg":
+            Kc = K.tocsr()
+            Minv = block_jacobi(K)
+            setup = time.perf_counter() - t0
+            x, its = _cg(Kc, b, x0, Minv, tol, maxiter)
+        elif solver == "amg":
+            import pyamg
+
+            Kc = K.tocsr()
+            key = (N, K.indices.size)
+            ml = None
+            if cache is not None and cache.ml is not None and cache.key == key:
+                ml = cache.ml
+            if ml is None:
+                Bn = rigid_modes(np.asarray(centers, dtype=np.float64))
+                ml = pyamg.smoothed_aggregation_solver(
+                    K, B=Bn, symmetry="hermitian", coarse_solver="splu", max_coarse=600,
+                    strength=("symmetric", {"theta": 0.0}),
+                    smooth=("jacobi", {"omega": 4.0 / 3.0}),
+                )
+                setup = time.perf_counter() - t0
+                fresh = True
+            else:
+                fresh = False
+            x, its = _cg(Kc, b, x0, ml.aspreconditioner(cycle="V"), tol, maxiter)
+            if cache is not None:
+                if fresh:
+                    cache.ml, cache.key, cache.iters0 = ml, key, max(its, 1)
+                elif its > 2 * cache.iters0 + 5:
+                    cache.ml = None  # stale hierarchy: rebuild on the next solve
+        else:
+            raise ValueError(f"solver must be 'direct', 'cg' or 'amg'; got {solver!r}")
+        res = float(np.linalg.norm(K @ x - b) / bnorm) if np.all(np.isfinite(x)) else float("nan")
+    elapsed = time.perf_counter() - t0
+    if not np.isfinite(res) or not np.all(np.isfinite(x)):
+        raise LPRSolveError(f"LPR {solver} solve returned non-finite velocities", solver=solver)
+    if res > tol:
+        raise LPRSolveError(
+            f"LPR {solver} solve reached relative residual {res:.3g} > tol={tol:g} "
+            f"after {its} iteration(s); try solver='direct', a larger tol or check the compact",
+            residual=res,
+            solver=solver,
+        )
+    return x, SolveInfo(solver, res, its, elapsed, setup, N)
