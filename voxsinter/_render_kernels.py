@@ -1,0 +1,179 @@
+"""numba kernels for :mod:`voxsinter.render` (private; the public wrapper validates input).
+
+Every kernel works plane by plane: ``prange`` runs over the z-planes of the output, and each plane
+visits only the spheres whose z-extent covers it (a CSR list built by :func:`plane_lists`), so
+no two threads ever write the same voxel. Inside a plane each sphere touches only the rows and
+columns of its bounding circle, and every candidate voxel is decided by the same arithmetic as the
+NumPy oracle in the tests: ``(px - cx)**2 + (py - cy)**2 + (pz - cz)**2 < R**2`` with
+``p = lo + (index + 0.5) * h``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True)
+def plane_lists(cz, r, lo_z, hz, nz):
+    """CSR (indptr, sphere) of the spheres whose z-range can cover each plane, in index order."""
+    n = cz.shape[0]
+    k0 = np.empty(n, np.int64)
+    k1 = np.empty(n, np.int64)
+    counts = np.zeros(nz + 1, np.int64)
+    for s in range(n):
+        # plane k has its centre at lo_z + (k + 0.5) hz; one plane of margin on each side
+        a = math.floor((cz[s] - r[s] - lo_z) / hz - 0.5) - 1
+        b = math.ceil((cz[s] + r[s] - lo_z) / hz - 0.5) + 1
+        a = max(a, 0)
+        b = min(b, nz - 1)
+        k0[s] = a
+        k1[s] = b
+        for k in range(a, b + 1):
+            counts[k + 1] += 1
+    for k in range(nz):
+        counts[k + 1] += counts[k]
+    fill = counts[:-1].copy()
+    sphere = np.empty(counts[nz], np.int64)
+    for s in range(n):
+        for k in range(k0[s], k1[s] + 1):
+            sphere[fill[k]] = s
+            fill[k] += 1
+    return counts, sphere
+
+
+@njit(cache=True)
+def _row_range(c, half, lo, h, n):
+    """Indices [a, b] (inclusive, clipped to [0, n-1]) of centres within ``half`` of ``c``,
+    widened by one so that rounding can never lose a voxel (each is re-tested exactly)."""
+    a = math.floor((c - half - lo) / h - 0.5) - 1
+    b = math.ceil((c + half - lo) / h - 0.5) + 1
+    if a < 0:
+        a = 0
+    if b > n - 1:
+        b = n - 1
+    return a, b
+
+
+@njit(cache=True, parallel=True)
+def solid_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, out):
+    """Fill bool ``out`` (nz, ny, nx): True where a voxel centre is strictly inside a sphere."""
+    nz, ny, nx = shape[0], shape[1], shape[2]
+    for k in prange(nz):
+        pz = lo[2] + (k + 0.5) * h[2]
+        for q in range(indptr[k], indptr[k + 1]):
+            s = sphere[q]
+            r2 = r[s] * r[s]
+            dz = pz - cz[s]
+            rem = r2 - dz * dz
+            if rem <= 0.0:
+                continue
+            half = math.sqrt(rem)
+            j0, j1 = _row_range(cy[s], half, lo[1], h[1], ny)
+            for j in range(j0, j1 + 1):
+                py = lo[1] + (j + 0.5) * h[1]
+                dy = py - cy[s]
+                rem2 = rem - dy * dy
+                if rem2 <= -1e-12 * r2:
+                    continue
+                half2 = math.sqrt(max(rem2, 0.0))
+                i0, i1 = _row_range(cx[s], half2, lo[0], h[0], nx)
+                for i in range(i0, i1 + 1):
+                    if out[k, j, i]:
+                        continue
+                    px = lo[0] + (i + 0.5) * h[0]
+                    ddx = px - cx[s]
+                    if ddx * ddx + dy * dy + dz * dz < r2:
+                        out[k, j, i] = True
+
+
+@njit(cache=True, parallel=True)
+def label_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, label_of, out):
+    """Fill int32 ``out`` (zeroed) with ``label_of[s]`` of the containing sphere s of least power
+    distance |p - x|^2 - R^2; ties go to the lower index (spheres visited in index order, strict <).
+    """
+    nz, ny, nx = shape[0], shape[1], shape[2]
+    for k in prange(nz):
+        pz = lo[2] + (k + 0.5) * h[2]
+        best = np.zeros((ny, nx), np.float64)
+        for q in range(indptr[k], indptr[k + 1]):
+            s = sphere[q]
+            r2 = r[s] * r[s]
+            dz = pz - cz[s]
+            rem = r2 - dz * dz
+            if rem <= 0.0:
+                continue
+            half = math.sqrt(rem)
+            j0, j1 = _row_range(cy[s], half, lo[1], h[1], ny)
+            for j in range(j0, j1 + 1):
+                py = lo[1] + (j + 0.5) * h[1]
+                dy = py - cy[s]
+                rem2 = rem - dy * dy
+                if rem2 <= -1e-12 * r2:
+                    continue
+                half2 = math.sqrt(max(rem2, 0.0))
+                i0, i1 = _row_range(cx[s], half2, lo[0], h[0], nx)
+                for i in range(i0, i1 + 1):
+                    px = lo[0] + (i + 0.5) * h[0]
+                    ddx = px - cx[s]
+                    d2 = ddx * ddx + dy * dy + dz * dz
+                    if d2 < r2:
+                        pw = d2 - r2
+                        if out[k, j, i] == 0 or pw < best[j, i]:
+                            out[k, j, i] = label_of[s]
+                            best[j, i] = pw
+
+
+@njit(cache=True, parallel=True)
+def fraction_kernel(cx, cy, cz, r, lo, h, shape, ss, indptr, sphere, out):
+    """Partial volume: ``out[k, j, i]`` = fraction of the ss^3 sub-points of voxel (k, j, i)
+    inside any sphere. Sub-point (a, b, c) of voxel (k, j, i) sits at
+    lo + ((i*ss + c + 0.5) h/ss, (j*ss + b + 0.5) h/ss, (k*ss + a + 0.5) h/ss); ``indptr`` and
+    ``sphere`` are the plane lists of the fine grid (nz*ss planes)."""
+    nz, ny, nx = shape[0], shape[1], shape[2]
+    fy = ny * ss
+    fx = nx * ss
+    hx = h[0] / ss
+    hy = h[1] / ss
+    hz = h[2] / ss
+    inv = 1.0 / (ss * ss * ss)
+    for k in prange(nz):
+        fine = np.zeros((fy, fx), np.bool_)
+        acc = np.zeros((ny, nx), np.int64)
+        for a in range(ss):
+            kf = k * ss + a
+            fine[:, :] = False
+            pz = lo[2] + (kf + 0.5) * hz
+            for q in range(indptr[kf], indptr[kf + 1]):
+                s = sphere[q]
+                r2 = r[s] * r[s]
+                dz = pz - cz[s]
+                rem = r2 - dz * dz
+                if rem <= 0.0:
+                    continue
+                half = math.sqrt(rem)
+                j0, j1 = _row_range(cy[s], half, lo[1], hy, fy)
+                for j in range(j0, j1 + 1):
+                    py = lo[1] + (j + 0.5) * hy
+                    dy = py - cy[s]
+                    rem2 = rem - dy * dy
+                    if rem2 <= -1e-12 * r2:
+                        continue
+                    half2 = math.sqrt(max(rem2, 0.0))
+                    i0, i1 = _row_range(cx[s], half2, lo[0], hx, fx)
+                    for i in range(i0, i1 + 1):
+                        if fine[j, i]:
+                            continue
+                        px = lo[0] + (i + 0.5) * hx
+                        ddx = px - cx[s]
+                        if ddx * ddx + dy * dy + dz * dz < r2:
+                            fine[j, i] = True
+            for j in range(fy):
+                for i in range(fx):
+                    if fine[j, i]:
+                        acc[j // ss, i // ss] += 1
+        for j in range(ny):
+            for i in range(nx):
+                out[k, j, i] = acc[j, i] * inv
