@@ -106,8 +106,8 @@ def _deposit(radii, box, *, penalty, exponent, max_rejections, step0, shrink, mi
              progress=False, trace_k=-1, trace_len=0, desc="packing"):
     """Run the kernels on radii already in deposition order.
 
-    Returns (centers (n, 3), placed (n,) bool, full (bool: the top layer of every column of the
-    cell grid is occupied, i.e. the heap reaches the lid everywhere), trace).
+    Returns (centers (n, 3), placed (n,) bool, full (bool: some particle was skipped at the lid
+    and the heap reaches the lid everywhere, see _heap_reaches_lid), trace).
     """
     n = len(radii)
     lo, hi = box[0].copy(), box[1].copy()
@@ -134,8 +134,25 @@ def _deposit(radii, box, *, penalty, exponent, max_rejections, step0, shrink, mi
             if status != 0:  # pragma: no cover - buffers are sized so this cannot happen
                 raise RuntimeError(f"packing kernel failed with status {status}")
             bar.update(stop - start)
-    full = bool(np.all(colmax == nc[2] - 1))
+    full = bool(placed.sum() < n) and _heap_reaches_lid(centers[placed], radii[placed], lo, hi, h,
+                                                       nc, rmax)
     return centers, placed, full, trace
+
+
+def _heap_reaches_lid(centers, radii, lo, hi, h, nc, rmax) -> bool:
+    """True when every 3 x 3 block of grid columns holds a sphere whose top is within 2 R_max
+    (one cell height) of the lid: no region of the heap stopped short of it."""
+    if len(radii) == 0:
+        return False
+    ix = np.clip(((centers[:, 0] - lo[0]) / h[0]).astype(np.int64), 0, nc[0] - 1)
+    iy = np.clip(((centers[:, 1] - lo[1]) / h[1]).astype(np.int64), 0, nc[1] - 1)
+    top = np.full((nc[0] + 2, nc[1] + 2), -np.inf)
+    np.maximum.at(top, (ix + 1, iy + 1), centers[:, 2] + radii)
+    block = top[1:-1, 1:-1].copy()
+    for dx in (0, 1, 2):
+        for dy in (0, 1, 2):
+            np.maximum(block, top[dx:dx + nc[0], dy:dy + nc[1]], out=block)
+    return bool(np.all(block >= hi[2] - 2.0 * rmax))
 
 
 def _initial_penalty(median, target, exponent):
@@ -217,9 +234,10 @@ def pack(
     Sizing: MODEL.md 5 says to size the radii for a density "a little below" what the packing
     reaches; that would underfill. Instead the radii are scaled so that the n balls hold
     ``fill`` (default 0.68) times the box volume, more than deposition can fit, so the heap reaches
-    the lid and the RVE lies in packed material. If the top cell layer of some column of the cell
-    grid is still empty, the packing is redone with radii 4% larger (up to 4 times; then a
-    RuntimeError); the repacks are listed in ``info["refills"]``.
+    the lid and the RVE lies in packed material. If no particle had to be skipped, or some 3 x 3
+    block of cell-grid columns (cells are 2 R_max wide) has no sphere whose top comes within
+    2 R_max of the lid, the packing is redone with radii 4% larger (up to 4 times; then a
+    RuntimeError), C growing with the radii; the repacks are listed in ``info["refills"]``.
 
     Calibration (``mean_overlap=``): the mean overlap scales like C^(-1/(P-1)). Pilot packings of
     min(n, 1500) particles in a box shrunk to hold them at the same radii (so the geometry per
@@ -284,7 +302,7 @@ def pack(
                                             progress=progress, **knobs)
         if full:
             break
-        refills.append({"fill": fill, "n_placed": int(placed.sum())})
+        refills.append({"fill": fill, "penalty": penalty, "n_placed": int(placed.sum())})
         if attempt == _MAX_REFILLS:
             raise RuntimeError(
                 f"the heap did not reach the lid of the box after {_MAX_REFILLS} repacks with "
@@ -292,6 +310,7 @@ def pack(
             )
         radii = radii * _GROW
         fill *= _GROW**3
+        penalty *= _GROW  # C scales with the radius for the same overlap (force balance)
         if 2.0 * radii.max() > size.min():
             raise ValueError("box is smaller than the largest particle after growing the radii")
     compact = Compact(centers[placed], radii[placed], box=box)
