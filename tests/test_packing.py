@@ -142,8 +142,8 @@ def test_potential_never_increases_during_descent():
     radii = small_radii(1500, 3)  # sized to overfill the box: many neighbours per particle
     box = np.array([[0.0] * 3, [1.2] * 3])
     for k in (300, 900, 1400):
-        _, placed, _, trace = packing._deposit(radii, box, penalty=0.02, seed=11, trace_k=k,
-                                               trace_len=100_000, **KNOBS)
+        _, _, _, trace = packing._deposit(radii, box, penalty=0.02, seed=11, trace_k=k,
+                                          trace_len=100_000, **KNOBS)
         t = trace[np.isfinite(trace)]
         assert len(t) >= 2  # the particle moved
         assert np.all(np.diff(t) < 0), "phi increased (or stalled) on an accepted move"
@@ -155,7 +155,9 @@ def test_descent_rolls_into_the_hollow_of_three_spheres():
     # hollow: with a stiff penalty the tetrahedral position z = r + r*sqrt(8/3) (closed form)
     r = 0.1
     a = 2 * r
-    base = np.array([[0.5, 0.5, r], [0.5 + a, 0.5, r], [0.5 + a / 2, 0.5 + a * math.sqrt(3) / 2, r]])
+    base = np.array(
+        [[0.5, 0.5, r], [0.5 + a, 0.5, r], [0.5 + a / 2, 0.5 + a * math.sqrt(3) / 2, r]]
+    )
     radii = np.full(4, r)
     box = np.array([[0.0] * 3, [1.2] * 3])
     centers = np.zeros((4, 3))
