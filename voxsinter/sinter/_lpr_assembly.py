@@ -69,9 +69,9 @@ class SolveInfo:
     solver : str
         "direct", "cg" or "amg" (the one actually used).
     residual : float
-        Relative residual ||K x - b|| / ||b|| of the (regularised) system solved (0 if b = 0).
+        Relative residual ||K0 x - b|| / ||b|| of the unregularised system (0 if b = 0).
     iterations : int
-        CG iterations (1 for the direct solve, 0 when there was nothing to solve).
+        CG iterations summed over the proximal iterations (direct: number of back-solves).
     seconds : float
         Wall time of the solve, preconditioner set-up included.
     setup_seconds : float
@@ -270,37 +270,42 @@ class AMGCache:
         self.iters0 = None
 
 
-def _cg(K, b, x0, M, tol, maxiter):
+def _cg(K, b, x0, M, atol, maxiter):
     count = [0]
 
     def cb(_xk):
         count[0] += 1
 
-    x, _ = spla.cg(K, b, x0=x0, rtol=tol, atol=0.0, maxiter=maxiter, M=M, callback=cb)
+    x, _ = spla.cg(K, b, x0=x0, rtol=0.0, atol=atol, maxiter=maxiter, M=M, callback=cb)
     return x, count[0]
 
 
-def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None, maxiter=None):
-    """Solve K x = b and check it.
+def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None, maxiter=None,
+          drag=None, max_outer=200):
+    """Solve K0 x = b, K0 = K - diag(drag), by proximal iterations on the regularised K.
 
     Parameters
     ----------
-    K : (N, N) BSR matrix (6 x 6 blocks), symmetric positive definite.
+    K : (N, N) BSR matrix (6 x 6 blocks)
+        The regularised matrix K0 + diag(drag), symmetric positive definite.
     b : (N,) ndarray
     solver : {"direct", "cg", "amg"}
-        "direct": SuperLU (``splu``) with the MMD_AT_PLUS_A ordering (symmetric pattern), one
-        step of iterative refinement. "cg": conjugate gradients with the block-Jacobi (6 x 6)
-        preconditioner. "amg": CG preconditioned by one V-cycle of pyamg smoothed aggregation on
-        6 x 6 blocks, with the 6 rigid-body modes of the particles as near-null space and
-        ``coarse_solver="splu"``.
+        "direct": SuperLU (``splu``) with the MMD_AT_PLUS_A ordering (symmetric pattern).
+        "cg": conjugate gradients with the block-Jacobi (6 x 6) preconditioner. "amg": CG
+        preconditioned by one V-cycle of pyamg smoothed aggregation on 6 x 6 blocks, with the 6
+        rigid-body modes of the particles as near-null space and ``coarse_solver="splu"``.
     tol : float
-        Required relative residual ||K x - b|| / ||b||.
+        Required relative residual ||K0 x - b|| / ||b|| of the unregularised system.
     x0 : (N,) ndarray, optional
-        Warm start for the iterative solvers.
+        Start (warm start from the previous step).
     centers : (N / 6, 3) ndarray
         Particle centres (rigid-body modes for AMG).
     cache : AMGCache, optional
         Reuses the AMG hierarchy while ``cache.key`` matches (rebuilt if iterations double).
+    drag : (N,) ndarray, optional
+        The regularising diagonal (0 on linear velocities); None means K0 = K.
+    max_outer : int
+        Most CG restarts.
 
     Returns
     -------
@@ -311,6 +316,16 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
     ------
     LPRSolveError
         Residual above ``tol`` or a non-finite solution.
+
+    Notes
+    -----
+    K0 is singular along mechanisms (free spins and rolling) but K0 x = b is consistent. We run
+    preconditioned CG on K0 itself, the preconditioner built from the regularised K = K0 + D
+    (exact LU for "direct", block Jacobi or an AMG V-cycle of K otherwise), and stop on the true
+    residual ||K0 x - b|| <= tol ||b|| / 4 (restarted, up to ``max_outer`` times, while above tol).
+    With the exact preconditioner K^{-1} the iterates satisfy K (x - x_0) in range(K0), i.e.
+    D (x - x_0) is orthogonal to null(K0): the solution of least spin change from x_0 (the
+    accelerated proximal-point iteration). Approximate preconditioners select it approximately.
     """
     N = K.shape[0]
     t0 = time.perf_counter()
@@ -319,27 +334,27 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
         return np.zeros(N), SolveInfo(solver, 0.0, 0, time.perf_counter() - t0, 0.0, N)
     if maxiter is None:
         maxiter = max(1000, min(N, 20000))
+    dvec = np.zeros(N) if drag is None else np.asarray(drag, dtype=np.float64)
+    x = np.zeros(N) if x0 is None else np.array(x0, dtype=np.float64)
+    if not np.all(np.isfinite(x)):
+        x = np.zeros(N)
     setup = 0.0
     its = 0
+    atol = 0.25 * tol * bnorm
     with np.errstate(all="ignore"):
+        Kc = K.tocsr()
+        K0 = (Kc - sp.diags(dvec)).tocsr() if np.any(dvec) else Kc
         if solver == "direct":
-            A = K.tocsc()
-            lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+            lu = spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                            options={"SymmetricMode": True})
+            Minv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=np.float64)
             setup = time.perf_counter() - t0
-            x = lu.solve(b)
-            r = b - A @ x
-            x = x + lu.solve(r)  # one step of iterative refinement
-            its = 1
         elif solver == "cg":
-            Kc = K.tocsr()
             Minv = block_jacobi(K)
             setup = time.perf_counter() - t0
-            x, its = _cg(Kc, b, x0, Minv, tol, maxiter)
         elif solver == "amg":
             import pyamg
 
-            Kc = K.tocsr()
             key = (N, K.indices.size)
             ml = None
             if cache is not None and cache.ml is not None and cache.key == key:
@@ -352,18 +367,25 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
                     smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 )
                 setup = time.perf_counter() - t0
-                fresh = True
-            else:
-                fresh = False
-            x, its = _cg(Kc, b, x0, ml.aspreconditioner(cycle="V"), tol, maxiter)
-            if cache is not None:
-                if fresh:
-                    cache.ml, cache.key, cache.iters0 = ml, key, max(its, 1)
-                elif its > 2 * cache.iters0 + 5:
-                    cache.ml = None  # stale hierarchy: rebuild on the next solve
+                if cache is not None:
+                    cache.ml, cache.key, cache.iters0 = ml, key, None
+            Minv = ml.aspreconditioner(cycle="V")
         else:
             raise ValueError(f"solver must be 'direct', 'cg' or 'amg'; got {solver!r}")
-        res = float(np.linalg.norm(K @ x - b) / bnorm) if np.all(np.isfinite(x)) else float("nan")
+        res = np.inf
+        for _ in range(max_outer):
+            r = b - K0 @ x
+            res = float(np.linalg.norm(r) / bnorm)
+            if not np.isfinite(res) or res <= tol:
+                break
+            y, k = _cg(K0, r, None, Minv, atol, maxiter)
+            its += k
+            x = x + y
+    if solver == "amg" and cache is not None:
+        if cache.iters0 is None:
+            cache.iters0 = max(its, 1)
+        elif its > 2 * cache.iters0 + 5:
+            cache.ml = None  # stale hierarchy: rebuild on the next solve
     elapsed = time.perf_counter() - t0
     if not np.isfinite(res) or not np.all(np.isfinite(x)):
         raise LPRSolveError(f"LPR {solver} solve returned non-finite velocities", solver=solver)

@@ -29,11 +29,16 @@ Choices made here (MODEL.md leaves them open)
 * Remaining zero modes are mechanisms of rolling and spinning (a particle with a single contact
   may spin about its normal and roll around its partner; a straight chain spins about its axis).
   Every such mode has a non-zero angular velocity (with the anchors, w = 0 everywhere forces
-  v = 0), so a rotational drag c |w_i|^2 / 2 added to Phi makes K positive definite. The drag is
-  c = ``spin_drag`` * min(mu_n, mu_t) * median(A) * median(R)^2, i.e. ``spin_drag`` (default
-  1e-12) relative to the softest rotational stiffness of a typical contact; it selects the
-  solution of least spin among the equilibria (undriven mechanisms stay at rest) and changes
-  the moment balance of a particle by c |w_i|, about 1e-12 of the contact moment scale.
+  v = 0), so a rotational drag D = c |w|^2 / 2 added to Phi makes K0 + D positive definite, with
+  c = ``spin_drag`` * min(mu_n, mu_t) * median(A) * median(R)^2 (``spin_drag`` default 1e-6,
+  relative to the softest rotational stiffness of a typical contact). The drag is used as a
+  proximal regulariser, not as physics: the solvers iterate u <- u + (K0 + D)^{-1} (b - K0 u)
+  until the unregularised residual ||K0 u - b|| <= tol ||b||, so every particle is in
+  equilibrium (no drag moment is left) and, among the equilibria, the one returned is the one
+  whose spin differs least from the start (zero, or the previous step's velocities when warm
+  started): undriven mechanisms stay at rest. Contact forces and relative contact velocities
+  are unique (Phi is strictly convex in dv); only the mechanism part of u depends on this
+  choice, and iterative solvers resolve it to about tol / spin_drag.
 
 The run stops when V_V^S in the RVE reaches ``until_vv``, after ``max_steps`` steps, when nothing
 moves any more, or when the outer boundary of the compact (the bounding box of the spheres)
@@ -107,9 +112,9 @@ class LPRVelocities:
     d_ij, d_ji, weight, v0 : (m,) ndarray
         Lever arms, weights A_ij and free sintering velocities of the active contacts.
     drag : float
-        Rotational drag coefficient c used (moment -c w_i on every free particle).
+        Rotational drag coefficient c of the proximal regulariser (not in the equilibrium).
     dissipation : float
-        Phi at the solution (>= 0), drag included.
+        Phi at the solution (>= 0).
     force_scale : float
         max over contacts of A_ij mu_n V0_ij (the scale of the contact forces).
     info : SolveInfo
@@ -276,13 +281,15 @@ class _Problem:
         if x0 is not None and nf:
             xg = np.asarray(x0, dtype=np.float64)[free].reshape(-1)
         t1 = time.perf_counter()
+        dvec = np.zeros((nf, 6))
+        dvec[:, 3:] = drag
         x, info = solve(K, b, solver=solver, tol=self.tol, x0=xg, centers=centers[free],
-                        cache=cache)
+                        cache=cache, drag=dvec.reshape(-1))
         u = np.zeros((n, 6))
         u[free] = x.reshape(nf, 6)
         forces = contact_forces(u, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n,
                                 mu_t=self.mu_t)
-        phi = _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, self.mu_n, self.mu_t, drag)
+        phi = _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, self.mu_n, self.mu_t)
         fscale = float(np.max(w * self.mu_n * v0)) if len(i) else 0.0
         return LPRVelocities(
             velocities=u, held=held, fixed=fixed, i=i, j=j, forces=forces, normal=normal,
@@ -291,7 +298,7 @@ class _Problem:
         )
 
 
-def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t, drag):
+def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t):
     from voxsinter.sinter._lpr_assembly import relative_velocity
 
     if len(i) == 0:
@@ -300,7 +307,7 @@ def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t, drag):
     dvn = np.einsum("mk,mk->m", dv, normal)
     dvt = dv - dvn[:, None] * normal
     phi = 0.5 * np.sum(w * (mu_n * (dvn + v0) ** 2 + mu_t * np.einsum("mk,mk->m", dvt, dvt)))
-    return float(phi + 0.5 * drag * np.sum(u[:, 3:] ** 2))
+    return float(phi)
 
 
 def lpr_velocities(
@@ -313,7 +320,7 @@ def lpr_velocities(
     weight="area",
     solver="auto",
     tol=1e-10,
-    spin_drag=1e-12,
+    spin_drag=1e-6,
 ) -> LPRVelocities:
     """Solve the LPR equilibrium velocities of a compact once (no time stepping).
 
@@ -348,8 +355,8 @@ def lpr_velocities(
 
     Notes
     -----
-    K u = b minimises Phi = 1/2 sum A [mu_n (dv.e + V0)^2 + mu_t |dv_t|^2] + 1/2 c sum |w|^2,
-    so every particle is in equilibrium: sum_j F_ij = 0 and sum_j d_ij e_ij x F_ij = c w_i.
+    K u = b minimises Phi = 1/2 sum A [mu_n (dv.e + V0)^2 + mu_t |dv_t|^2],
+    so every particle is in equilibrium: sum_j F_ij = 0 and sum_j d_ij e_ij x F_ij = 0.
     With ``v0="strain"`` the uniform contraction v_i = -rate (x_i - x_f) about the fixed
     particle f, w = 0, gives dv = -rate CDIST e_ij = -V0 e_ij at every contact: every force and
     Phi vanish, so (Phi >= 0, K definite) it is the unique solution.
@@ -719,7 +726,7 @@ def sinter_lpr(
     conserve_volume=False,
     solver="auto",
     tol=1e-10,
-    spin_drag=1e-12,
+    spin_drag=1e-6,
     measure="auto",
     n_points=2**16,
     record_every=1,
