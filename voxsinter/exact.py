@@ -58,7 +58,17 @@ def _prepare(compact: Compact, window):
     src, other, nrm, h = src[order], other[order], nrm[order], h[order]
     indptr = np.zeros(ns + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=ns), out=indptr[1:])
-    return idx, cs, rs, visit, indptr, np.ascontiguousarray(nrm), np.ascontiguousarray(h), src, other
+    return (
+        idx,
+        cs,
+        rs,
+        visit,
+        indptr,
+        np.ascontiguousarray(nrm),
+        np.ascontiguousarray(h),
+        src,
+        other,
+    )
 
 
 def exact_parts(compact: Compact, window=None, *, progress: bool = False):
@@ -86,9 +96,10 @@ def exact_parts(compact: Compact, window=None, *, progress: bool = False):
     >>> c = vs.Compact([[0.5, 0.5, 0.5]], [0.25], box=1.0, rve=1.0)
     >>> v, a, b = exact_parts(c)
     >>> round(float(v[0] / (4 / 3 * 0.25**3)), 12), float(b[0])
-    (3.141592653590, 0.0)
+    (3.14159265359, 0.0)
     """
-    from voxsinter._exact_kernels import POLES, exact_parts as _kernel
+    from voxsinter._exact_kernels import POLES
+    from voxsinter._exact_kernels import exact_parts as _kernel
 
     if not isinstance(compact, Compact):
         raise TypeError(f"compact must be a voxsinter.Compact, got {type(compact).__name__}")
