@@ -1,0 +1,116 @@
+"""Figures of voxsinter.plot: each is written as a PNG that is not blank, on given or new axes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import voxsinter as vs
+from voxsinter import plot
+
+
+def png_pixels(fig, path):
+    from PIL import Image
+
+    fig.savefig(path, dpi=60)
+    assert path.stat().st_size > 1000
+    return np.asarray(Image.open(path).convert("RGB"), dtype=float)
+
+
+def not_blank(px):
+    # more than a handful of distinct colours, and a real share of non-white pixels
+    flat = px.reshape(-1, 3)
+    assert len(np.unique(flat, axis=0)) > 10
+    assert np.mean(flat.min(axis=1) < 250) > 0.02
+
+
+@pytest.fixture
+def section():
+    rng = np.random.default_rng(1)
+    yy, xx = np.indices((80, 100))
+    solid = np.ones((80, 100), bool)
+    for cy, cx, r in zip(rng.uniform(0, 80, 25), rng.uniform(0, 100, 25), rng.uniform(1, 4, 25)):
+        solid &= (yy - cy) ** 2 + (xx - cx) ** 2 > r * r
+    return solid
+
+
+@pytest.fixture
+def maps(section):
+    out = []
+    for k, vv in enumerate([0.8, 0.9, 0.95]):
+        s = section.copy()
+        if k:
+            from scipy import ndimage as ndi
+
+            s = ~ndi.binary_erosion(~s, iterations=k)
+        out.append(vs.saf_ca_map(vs.tessellate(s), bins=(10, 10), ca_range=(1e-4, 1e-1), vv=vv))
+    return out
+
+
+def test_section_cells_png(section, tmp_path):
+    fig = plot.plot_section_cells(section)
+    px = png_pixels(fig, tmp_path / "cells.png")
+    not_blank(px)
+    # cell boundaries are drawn in red
+    red = (px[..., 0] > 150) & (px[..., 1] < 80) & (px[..., 2] < 80)
+    assert red.sum() > 50
+
+
+def test_saf_ca_map_png(maps, tmp_path):
+    fig = plot.plot_saf_ca_map(maps[0], isopores=[1e-3, 1e-2])
+    not_blank(png_pixels(fig, tmp_path / "map.png"))
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "log10(CA/SA)" and ax.get_ylabel() == "SAF"
+    # the two isopore lines follow SAF = 1 - c / (CA/SA)
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 2
+    x, y = dashed[0].get_data()
+    np.testing.assert_allclose(y, 1 - 1e-3 / 10.0**x, rtol=1e-12)
+    peak = next(ln for ln in ax.get_lines() if ln.get_label() == "peak")
+    assert tuple(np.ravel(peak.get_data())) == pytest.approx(maps[0].peak)
+
+
+def test_saf_ca_map_3d_png(maps, tmp_path):
+    fig = plot.plot_saf_ca_map_3d(maps[1])
+    not_blank(png_pixels(fig, tmp_path / "map3d.png"))
+    assert fig.axes[0].name == "3d"
+
+
+def test_peak_path_png(maps, tmp_path):
+    path = vs.peak_path(maps)
+    fig = plot.plot_peak_path(path, maps)
+    not_blank(png_pixels(fig, tmp_path / "path.png"))
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    for mv in path.moves:
+        assert f"({mv})" in texts
+    fig2 = plot.plot_peak_path(path)  # without the maps underneath
+    not_blank(png_pixels(fig2, tmp_path / "path2.png"))
+
+
+def test_given_axes_and_no_pyplot_state(section, maps):
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    fig = plot.plot_saf_ca_map(maps[0])
+    assert plt.get_fignums() == before  # no pyplot figure was made
+    from matplotlib.figure import Figure
+
+    f = Figure()
+    ax1, ax2 = f.subplots(1, 2)
+    assert plot.plot_section_cells(section, ax=ax1) is f
+    assert plot.plot_peak_path(vs.peak_path(maps), ax=ax2) is f
+    with pytest.raises(ValueError, match="3-D"):
+        plot.plot_saf_ca_map_3d(maps[0], ax=ax1)
+    assert fig is not f
+
+
+def test_empty_map_and_bad_inputs(tmp_path):
+    empty = vs.saf_ca_map(vs.tessellate(np.ones((10, 10), bool)))
+    png_pixels(plot.plot_saf_ca_map(empty), tmp_path / "e.png")
+    png_pixels(plot.plot_saf_ca_map_3d(empty), tmp_path / "e3.png")
+    with pytest.raises(TypeError, match="SafCaMap"):
+        plot.plot_saf_ca_map(np.zeros((3, 3)))
+    with pytest.raises(TypeError, match="PeakPath"):
+        plot.plot_peak_path([1, 2])
+    with pytest.raises(ValueError, match="this very section"):
+        plot.plot_section_cells(np.ones((5, 5), bool), vs.tessellate(np.ones((6, 6), bool)))
