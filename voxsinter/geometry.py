@@ -17,6 +17,8 @@ Regimes, all finite:
   and the lens is the smaller ball; the radical plane lies outside both balls (power-diagram
   ownership gives the larger particle everything);
 * concentric (D = 0): d_ij = d_ji = 0; for equal radii the tie goes to i (j is the contained one).
+* near-concentric unequal pairs (D tiny, R_i != R_j): |d_ij| grows like 1/D; it is capped at
+  1e300 so that every field stays finite (d_ij + d_ji = D then holds only to rounding).
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+#: Cap on |d_ij| (near-concentric unequal pairs put the radical plane near infinity).
+_DMAX = 1e300
 
 __all__ = [
     "PairGeometry",
@@ -70,9 +75,9 @@ def lens_volume(ri, rj, dist):
     over = (d < s) & (d > np.abs(ri - rj))
     inside = d <= np.abs(ri - rj)
     dd = np.where(over, d, 1.0)
-    out[over] = (
-        np.pi * (s - dd) ** 2 * (dd**2 + 2 * dd * s - 3 * (ri - rj) ** 2) / (12 * dd)
-    )[over]
+    # (D^2 + 2 D s - 3 diff^2) / D divided out first: exact for tiny (even subnormal) D
+    diff = ri - rj
+    out[over] = (np.pi * (s - dd) ** 2 * (dd + 2 * s - 3 * diff * (diff / dd)) / 12)[over]
     out[inside] = sphere_volume(np.minimum(ri, rj))[inside]
     return out
 
@@ -144,16 +149,33 @@ def pair_geometry(ri, rj, dist) -> PairGeometry:
     s = ri + rj
     diff = ri - rj
     concentric = d == 0
-    dd = np.where(concentric, 1.0, d)
-    d_ij = np.where(concentric, 0.0, (ri * ri - rj * rj + d * d) / (2 * dd))
-    d_ji = np.where(concentric, 0.0, d - d_ij)
     overlapping = (d < s) & (d > np.abs(diff))
     contained = d <= np.abs(diff)
-    # product forms: no cancellation for tiny overlaps or very unequal radii
-    a2 = (s - d) * (s + d) * (d - diff) * (d + diff) / (4 * dd * dd)
-    a = np.where(overlapping, np.sqrt(np.clip(a2, 0.0, None)), 0.0)
-    h_i = np.where(overlapping, (d - diff) * (s - d) / (2 * dd), 0.0)
-    h_j = np.where(overlapping, (d + diff) * (s - d) / (2 * dd), 0.0)
+    dd = np.where(concentric, 1.0, d)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        # Two forms of d_ij = (R_i^2 - R_j^2 + D^2) / (2D), each exact where the other cancels:
+        # radii within a factor 2 (R_i - R_j exact): d_ij = D/2 + (R_i - R_j)(R_i + R_j)/(2D),
+        # which keeps d_ij + d_ji = D for D << R; otherwise (R_i^2 + (D - R_j)(D + R_j))/(2D),
+        # exact for a small sphere centred on a big one's surface. d_ji likewise, never as
+        # D - d_ij. |d_ij| grows like 1/D for near-concentric unequal pairs, hence the cap.
+        close = (ri <= 2.0 * rj) & (rj <= 2.0 * ri)
+        shift = (diff / (2.0 * dd)) * s
+        d_ij = np.where(close, 0.5 * d + shift, (ri * ri + (d - rj) * (d + rj)) / (2.0 * dd))
+        d_ji = np.where(close, 0.5 * d - shift, (rj * rj + (d - ri) * (d + ri)) / (2.0 * dd))
+    d_ij = np.where(concentric, 0.0, np.clip(d_ij, -_DMAX, _DMAX))
+    d_ji = np.where(concentric, 0.0, np.clip(d_ji, -_DMAX, _DMAX))
+    # product forms with bounded factors t_i = (D - (R_i - R_j)) / (2D) in [0, 1] for overlapping
+    # pairs: no cancellation for tiny overlaps or very unequal radii, no overflow for tiny D
+    do = np.where(overlapping, d, 1.0)
+    # D - (R_i - R_j) when the radii are within a factor 2 (exact difference), else
+    # (D - R_i) + R_j (exact when D ~ R_i: a small j centred on i's surface)
+    t_i = np.where(overlapping, np.where(close, do - diff, (do - ri) + rj) / (2.0 * do), 0.0)
+    t_j = np.where(overlapping, np.where(close, do + diff, (do - rj) + ri) / (2.0 * do), 0.0)
+    # R_i + R_j - D as (R_big - D) + R_small: exact for tiny overlaps and very unequal radii
+    gap = np.where(overlapping, (np.maximum(ri, rj) - d) + np.minimum(ri, rj), 0.0)
+    a = np.sqrt(np.clip(gap * (s + d) * t_i * t_j, 0.0, None))
+    h_i = gap * t_i
+    h_j = gap * t_j
     # contained: the smaller ball (j on a tie) is one whole cap
     j_inside = contained & (rj <= ri)
     i_inside = contained & ~j_inside
