@@ -48,13 +48,15 @@ class Compact:
     Examples
     --------
     >>> c = Compact([[0.6, 0.6, 0.6]], [0.1])
-    >>> c.n, c.rve.tolist()
+    >>> c.n, np.round(c.rve, 12).tolist()
     (1, [[0.1, 0.1, 0.1], [1.1, 1.1, 1.1]])
     """
 
-    __slots__ = ("_centers", "_radii", "_box", "_rve", "info")
+    __slots__ = ("_box", "_centers", "_radii", "_rve", "info")
 
-    def __init__(self, centers, radii, *, box=((0.0, 0.0, 0.0), (1.2, 1.2, 1.2)), rve=None, info=None):
+    def __init__(
+        self, centers, radii, *, box=((0.0, 0.0, 0.0), (1.2, 1.2, 1.2)), rve=None, info=None
+    ):
         radii = as_float_array(radii, "radii", ndim=1, positive=True)
         if radii.size == 0:
             centers = as_float_array(np.reshape(centers, (-1, 3)), "centers", shape=(-1, 3))
@@ -73,8 +75,12 @@ class Compact:
             )
         tol = _WALL_TOL * size.max()
         if centers.size and (np.any(centers < box[0] - tol) or np.any(centers > box[1] + tol)):
-            bad = int(np.flatnonzero(np.any((centers < box[0] - tol) | (centers > box[1] + tol), axis=1))[0])
-            raise ValueError(f"centers must lie inside box; center {bad} = {centers[bad]} is outside {box.tolist()}")
+            out = np.any((centers < box[0] - tol) | (centers > box[1] + tol), axis=1)
+            bad = int(np.flatnonzero(out)[0])
+            raise ValueError(
+                f"centers must lie inside box; center {bad} = {centers[bad]} is outside "
+                f"{box.tolist()}"
+            )
         rve = default_rve(box) if rve is None else as_window(rve, "rve")
         if np.any(rve[0] < box[0] - tol) or np.any(rve[1] > box[1] + tol):
             raise ValueError(f"rve {rve.tolist()} must lie inside box {box.tolist()}")
@@ -189,25 +195,38 @@ class Compact:
         """Read a compact written by :meth:`save`; refuses other, newer or corrupt files."""
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                fmt = str(data["format"]) if "format" in data.files else None
-                if fmt != "voxsinter.compact":
-                    raise ValueError(f"{path} is not a voxsinter compact file (format {fmt!r})")
-                version = int(data["format_version"])
-                if version > FORMAT_VERSION:
-                    raise ValueError(
-                        f"{path} has compact format version {version}; this voxsinter reads up to "
-                        f"version {FORMAT_VERSION}: upgrade voxsinter"
-                    )
-                if version < 1:
-                    raise ValueError(f"{path} has an invalid compact format version {version}")
-                arrays = {k: data[k] for k in ("centers", "radii", "box", "rve")}
-                info = json.loads(str(data["info"]))
+            # open the file ourselves: np.load(path) leaks its handle when the zip is corrupt
+            with open(path, "rb") as fh:
+                data = np.load(fh, allow_pickle=False)
+                if not hasattr(data, "files"):  # a bare .npy array, not an .npz archive
+                    raise ValueError(f"{path} is not a voxsinter compact file (not an .npz)")
+                with data:
+                    arrays, info = _read_npz(path, data)
         except (zipfile.BadZipFile, OSError, EOFError, KeyError, json.JSONDecodeError) as exc:
             if isinstance(exc, FileNotFoundError):
                 raise
             raise ValueError(f"{path} is not a readable voxsinter compact file: {exc}") from None
-        return cls(arrays["centers"], arrays["radii"], box=arrays["box"], rve=arrays["rve"], info=info)
+        return cls(
+            arrays["centers"], arrays["radii"], box=arrays["box"], rve=arrays["rve"], info=info
+        )
+
+
+def _read_npz(path, data):
+    """(arrays, info) from an open .npz archive, checking its format tag and version."""
+    fmt = str(data["format"]) if "format" in data.files else None
+    if fmt != "voxsinter.compact":
+        raise ValueError(f"{path} is not a voxsinter compact file (format {fmt!r})")
+    version = int(data["format_version"])
+    if version > FORMAT_VERSION:
+        raise ValueError(
+            f"{path} has compact format version {version}; this voxsinter reads up to "
+            f"version {FORMAT_VERSION}: upgrade voxsinter"
+        )
+    if version < 1:
+        raise ValueError(f"{path} has an invalid compact format version {version}")
+    arrays = {k: data[k] for k in ("centers", "radii", "box", "rve")}
+    info = json.loads(str(data["info"]))
+    return arrays, info
 
 
 def _json_default(obj):
