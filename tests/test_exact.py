@@ -562,3 +562,75 @@ def test_bad_input():
         exact_measures(simple_cubic(0.3), window=((0, 0, 0), (1, -1, 1)))
     m = exact_measures(vs.Compact(np.zeros((0, 3)), np.zeros(0), box=1.0))
     assert m.vv == 0.0 and m.sv_sv == 0.0 and m.sv_ss == 0.0
+
+
+def _dense_small(seed, n):
+    c = _random_compact(n, seed, scale=1.0, box=0.6)
+    c = c.replace(box=((-2, -2, -2), (3, 3, 3)), rve=((0.1, 0.12, 0.08), (0.5, 0.45, 0.52)))
+    return _sinter_to(c, 0.95)
+
+
+def test_dense_small_compact_vs_oracle():
+    d = _dense_small(6, 10)
+    v, a, b = exact_parts(d)
+    assert abs(v.sum() / np.prod(d.rve[1] - d.rve[0]) - 0.95) < 1e-9
+    ov, oa, ob = oracle_parts(d.centers, d.radii, d.rve)
+    assert rel(v.sum(), ov) < 1e-10 and rel(a.sum(), oa) < 1e-10 and rel(b.sum(), ob) < 1e-10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [4, 5])
+def test_dense_compact_vs_oracle_slow(seed):
+    d = _dense_small(seed, 25)
+    v, a, b = exact_parts(d)
+    ov, oa, ob = oracle_parts(d.centers, d.radii, d.rve)
+    assert rel(v.sum(), ov) < 1e-10 and rel(a.sum(), oa) < 1e-10 and rel(b.sum(), ob) < 1e-10
+
+
+@pytest.mark.parametrize("state", ["green", "dense"])
+def test_arbitrary_rotation_whole_compact(state):
+    # with a window holding every sphere, any rotation leaves the measures unchanged; this
+    # moves every cutting circle relative to the kernels' fixed set of poles
+    from scipy.spatial.transform import Rotation
+
+    c = _random_compact(150, 3)
+    if state == "dense":
+        c = _sinter_to(c, 0.95)
+    box = ((-5, -5, -5), (6, 6, 6))
+    ref = exact_measures(c.replace(box=box, rve=box))
+    for k in range(3):
+        q = Rotation.random(random_state=k).as_matrix()
+        m = exact_measures(vs.Compact(c.centers @ q.T, c.radii, box=box, rve=box))
+        _close(m, ref)
+
+
+def test_volume_derivative_is_free_surface():
+    # with radii s R_i, dV/ds = sum_i R_i A_i: the union grows only through its free surface
+    # (links the volume pieces to the sphere-area pieces; central difference, error ~ h^2)
+    c = _random_compact(150, 3)
+    s, h = 1.3, 1e-5
+    vp = exact_parts(c.replace(radii=c.radii * (s + h)))[0].sum()
+    vm = exact_parts(c.replace(radii=c.radii * (s - h)))[0].sum()
+    _, a, _ = exact_parts(c.replace(radii=c.radii * s))
+    expect = float(np.sum(c.radii * a))
+    assert rel((vp - vm) / (2 * h), expect) < 1e-7
+
+
+def test_both_sides_of_each_contact_agree():
+    from voxsinter._exact_kernels import POLES
+    from voxsinter._exact_kernels import exact_parts as kernel
+    from voxsinter.exact import _prepare
+
+    c = _sinter_to(_random_compact(150, 3), 0.95)
+    _, cs, rs, visit, indptr, nrm, h, src, other = _prepare(c, c.rve)
+    _, _, face = kernel(cs, rs, visit, indptr, nrm, h, c.rve, POLES)
+    both = visit[src] & visit[other]
+    key = {(s_, o_): f for s_, o_, f in zip(src, other, face)}
+    diffs = [abs(f - key[(o_, s_)]) for s_, o_, f, ok in zip(src, other, face, both) if ok]
+    assert len(diffs) > 100 and max(diffs) < 1e-13
+    assert np.count_nonzero(face[both]) > 50
+
+
+def test_sphere_measures_hands_over():
+    c = _random_compact(60, 2, scale=1.5)
+    assert vs.sphere_measures(c, method="exact") == exact_measures(c)
