@@ -9,7 +9,7 @@ __all__ = ["skiz_assign"]
 
 
 @njit(cache=True)
-def skiz_assign(pore_labels, dsq, q, oy, ox, search_tol, tie_tol, out):
+def skiz_assign(pore_labels, dsq, q, oy, ox, start, unit, square, search_tol, tie_tol, out):
     """Assign every solid pixel to its nearest pore, ties to the smallest label.
 
     Parameters
@@ -22,6 +22,12 @@ def skiz_assign(pore_labels, dsq, q, oy, ox, search_tol, tie_tol, out):
     q, oy, ox : (m,) float64, int32, int32
         Every offset (oy, ox) with squared physical length q <= q[-1], sorted by q, and complete up
         to q[-1] (no offset with q <= q[-1] missing).
+    start : (nb,) int64, unit : float
+        Bucket index of the table: ``start[b]`` is the first entry with q >= b * unit (replaces a
+        binary search per pixel, which cost most of the time).
+    square : bool
+        Square pixels: q = k * unit for integers k, and bucket k holds exactly the offsets with
+        q = k * unit (``start[k]:start[k + 1]``), so a pixel only scans its own ring.
     search_tol : float
         Relative width of the ring searched around ``dsq`` (covers the EDT's rounding).
     tie_tol : float
@@ -52,9 +58,29 @@ def skiz_assign(pore_labels, dsq, q, oy, ox, search_tol, tie_tol, out):
                 out[y, x] = -1
                 n_missing += 1
                 continue
-            i = np.searchsorted(q, lo)
             best_q = np.inf
             best = 0
+            if square:
+                k = int(d2 / unit + 0.5)
+                for i in range(start[k], start[k + 1]):
+                    yy = y + oy[i]
+                    xx = x + ox[i]
+                    if 0 <= yy < h and 0 <= xx < w:
+                        ll = pore_labels[yy, xx]
+                        if ll > 0 and (best == 0 or ll < best):
+                            best = ll
+                if best == 0:
+                    out[y, x] = -1
+                    n_missing += 1
+                else:
+                    out[y, x] = best
+                continue
+            b = int(lo / unit) - 1
+            if b < 0:
+                b = 0
+            i = start[b]
+            while i < m and q[i] < lo:
+                i += 1
             while i < m:
                 qi = q[i]
                 if qi > hi or qi > best_q * (1.0 + tie_tol):

@@ -291,22 +291,41 @@ def _squared_distance(solid: np.ndarray, spacing: np.ndarray, backend: str) -> n
 
 @functools.lru_cache(maxsize=16)
 def _offset_table(sy: float, sx: float, radius: int):
-    """Every offset (oy, ox) with (sy*oy)^2 + (sx*ox)^2 <= (radius*min(sy, sx))^2, sorted."""
+    """Offsets (oy, ox) with (sy*oy)^2 + (sx*ox)^2 <= (radius*min(sy, sx))^2, sorted by length.
+
+    Returns (q, oy, ox, start, unit, square): squared lengths q, the offsets, a bucket index
+    (``start[b]`` = first entry with q >= b * unit, unit = min(sy, sx)^2) and whether the pixels
+    are square (then q = k * unit exactly for the integer k = oy^2 + ox^2, and bucket k is the
+    ring of offsets of that length).
+    """
     smin = min(sy, sx)
-    qmax = (radius * smin) ** 2
+    unit = smin * smin
+    square = sy == sx
     ny = math.floor(radius * smin / sy)
     nx = math.floor(radius * smin / sx)
     oy, ox = np.meshgrid(
         np.arange(-ny, ny + 1, dtype=np.int32), np.arange(-nx, nx + 1, dtype=np.int32),
         indexing="ij",
     )
-    q = (sy * oy.astype(np.float64)) ** 2 + (sx * ox.astype(np.float64)) ** 2
-    keep = q <= qmax
-    q, oy, ox = q[keep], oy[keep], ox[keep]
-    order = np.argsort(q, kind="stable")
-    q, oy, ox = q[order], np.ascontiguousarray(oy[order]), np.ascontiguousarray(ox[order])
-    _readonly(q, oy, ox)
-    return q, oy, ox
+    oy, ox = oy.ravel(), ox.ravel()
+    if square:
+        key = oy.astype(np.int64) ** 2 + ox.astype(np.int64) ** 2
+        keep = key <= radius * radius
+        key, oy, ox = key[keep], oy[keep], ox[keep]
+        order = np.argsort(key, kind="stable")
+        key, oy, ox = key[order], oy[order], ox[order]
+        q = key * unit
+        start = np.searchsorted(key, np.arange(radius * radius + 2)).astype(np.int64)
+    else:
+        q = (sy * oy.astype(np.float64)) ** 2 + (sx * ox.astype(np.float64)) ** 2
+        keep = q <= (radius * smin) ** 2
+        q, oy, ox = q[keep], oy[keep], ox[keep]
+        order = np.argsort(q, kind="stable")
+        q, oy, ox = q[order], oy[order], ox[order]
+        start = np.searchsorted(q, np.arange(radius * radius + 2) * unit).astype(np.int64)
+    q, oy, ox = (np.ascontiguousarray(a) for a in (q, oy, ox))
+    _readonly(q, oy, ox, start)
+    return q, oy, ox, start, unit, square
 
 
 def _table_radius(dmax: float, smin: float, sy: float, sx: float) -> int | None:
@@ -335,8 +354,10 @@ def _skiz(pores: np.ndarray, solid: np.ndarray, spacing: np.ndarray, backend: st
         # very far from every pore: cap the table; the far pixels are done below
         radius = int(math.sqrt(_MAX_TABLE * sy * sx / math.pi) / smin)
         radius = 1 << (radius.bit_length() - 1)
-    q, oy, ox = _offset_table(sy, sx, radius)
-    n_missing = skiz_assign(pores, dsq, q, oy, ox, _SEARCH_TOL, _TIE_TOL, cells)
+    q, oy, ox, start, unit, square = _offset_table(sy, sx, radius)
+    n_missing = skiz_assign(
+        pores, dsq, q, oy, ox, start, unit, square, _SEARCH_TOL, _TIE_TOL, cells
+    )
     if n_missing:
         # Pixels farther from every pore than the table reaches (huge, nearly pore-free images):
         # scipy's exact feature transform picks one nearest pore pixel; its tie choice applies.
