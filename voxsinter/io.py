@@ -97,14 +97,24 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
         if data.dtype == np.uint32:
             meta = {"axes": axes, "spacing": [float(s) for s in sp], "unit": unit, _MARK: kind}
             tifffile.imwrite(
-                tmp, data, bigtiff=True, metadata=meta, resolution=(1.0 / sx, 1.0 / sy)
+                tmp,
+                data,
+                bigtiff=True,
+                photometric="minisblack",
+                metadata=meta,
+                resolution=(1.0 / sx, 1.0 / sy),
             )
         else:
             meta = {"axes": axes, "unit": unit, _MARK: kind, "voxsinter_spacing": exact}
             if data.ndim == 3:
                 meta["spacing"] = float(sp[0])
             tifffile.imwrite(
-                tmp, data, imagej=True, metadata=meta, resolution=(1.0 / sx, 1.0 / sy)
+                tmp,
+                data,
+                imagej=True,
+                photometric="minisblack",
+                metadata=meta,
+                resolution=(1.0 / sx, 1.0 / sy),
             )
     return path
 
