@@ -215,7 +215,7 @@ def pack(
     Compact
         The placed spheres in deposition order; ``info`` records every knob, the penalty C used
         (calibrated or given), the calibration history, n_requested, n_placed, the median radius,
-        whether the heap reached the lid and the run time.
+        whether the heap reached the lid and the run times (total, calibration, deposition).
 
     Notes
     -----
@@ -293,8 +293,10 @@ def pack(
                  min_step=min_step)
 
     calibration = []
+    t_cal = time.perf_counter()
     if mean_overlap is not None:
         penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
+    t_dep = time.perf_counter()
 
     refills = []
     for attempt in range(_MAX_REFILLS + 1):
@@ -330,6 +332,8 @@ def pack(
         mean_overlap=achieved,
         calibration=calibration,
         seconds=time.perf_counter() - t_start,
+        seconds_calibration=t_dep - t_cal,
+        seconds_deposition=time.perf_counter() - t_dep,
         **knobs,
     )
     return compact

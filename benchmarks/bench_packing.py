@@ -1,0 +1,226 @@
+"""Benchmark of vs.pack: run times, density and overlap table, PoreSpy side by side.
+
+Writes benchmarks/results/packing.csv (one row per measured value) and
+benchmarks/results/packing_times.png, packing_table.png.
+
+Sections
+--------
+1. JIT: the first call in a fresh process (numba compile, or cache load) against a second,
+   identical call; reported apart from the run times.
+2. Run time of ``vs.pack(n, cv=0.24, mean_overlap=0.005)`` for n = 1,000, 14,301 (quick) and
+   also 10,000 and 100,000 (full): total, calibration and deposition, median of 3 repeats (1 for
+   14,301 in --quick and for 100,000); targets
+   14,301 < 20 s and 100,000 < 180 s (total), deposition time per particle at 100,000 within
+   1.5x of that at 10,000.
+3. Green density (in the RVE) and mean overlap for CV 0, 0.24, 0.32 at 0.5% and 5% mean overlap.
+4. PoreSpy's ``pseudo_gravity_packing`` (monosized spheres of radius 5 voxels) on a cube image
+   with about as many spheres as our CV 0 packings, timed in the same run; its density is
+   measured in the central cube of 80% of the side (our RVE is the central 1/1.2 of the box).
+
+Usage: ``python benchmarks/bench_packing.py [--quick]``. Timings depend on the machine's load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def _row(name, value, unit, target=None, passed=None, **extra):
+    row = {"name": name, "value": value, "unit": unit, "target": target, "passed": passed}
+    row.update(extra)
+    return row
+
+
+def _time_pack(vs, n, repeats, seed0=100):
+    totals, cals, deps, last = [], [], [], None
+    for k in range(repeats):
+        t = time.perf_counter()
+        c = vs.pack(n, cv=0.24, mean_overlap=0.005, rng=seed0 + k)
+        totals.append(time.perf_counter() - t)
+        cals.append(c.info["seconds_calibration"])
+        deps.append(c.info["seconds_deposition"])
+        last = c
+    return statistics.median(totals), statistics.median(cals), statistics.median(deps), last
+
+
+def _porespy(n_target, seed=1):
+    """pseudo_gravity_packing with r = 5 voxels in a cube sized for about n_target spheres."""
+    import warnings
+
+    import porespy as ps
+    from skimage.morphology import ball
+
+    r = 5
+    vball = int(ball(r).sum())
+    # PoreSpy fills a cube to about 0.49-0.51 (walls included): size the cube for n_target
+    side = round((n_target * vball / 0.50) ** (1 / 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ps.generators.pseudo_gravity_packing(shape=[40, 40, 40], r=r, maxiter=3, seed=seed)  # JIT
+        t = time.perf_counter()
+        im = ps.generators.pseudo_gravity_packing(shape=[side] * 3, r=r, maxiter=10**7, seed=seed)
+        dt = time.perf_counter() - t
+    solid = im > 0  # PoreSpy's result: spheres are the nonzero voxels here
+    m = round(side * 0.1)
+    core = solid[m:side - m, m:side - m, m:side - m]
+    return {
+        "side": side,
+        "n_spheres": float(solid.sum()) / vball,
+        "density_core": float(core.mean()),
+        "density_all": float(solid.mean()),
+        "seconds": dt,
+    }
+
+
+def main(quick: bool = False) -> list[dict]:
+    import voxsinter as vs
+
+    rows: list[dict] = []
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    rows.append(_row("load_average_1min", load, "", cpus=os.cpu_count()))
+
+    # 1. JIT / first-call overhead
+    t = time.perf_counter()
+    vs.pack(300, penalty=0.3, rng=0)
+    first = time.perf_counter() - t
+    t = time.perf_counter()
+    vs.pack(300, penalty=0.3, rng=0)
+    second = time.perf_counter() - t
+    rows.append(_row("jit_first_call_overhead", first - second, "s",
+                     note="numba compile or cache load, pack(300) first minus second call"))
+
+    # 2. run times
+    sizes = [(1000, 3), (14301, 1)] if quick else [(1000, 3), (10000, 3), (14301, 3), (100000, 1)]
+    per_particle = {}
+    for n, repeats in sizes:
+        total, cal, dep, c = _time_pack(vs, n, repeats)
+        target = {14301: 20.0, 100000: 180.0}.get(n)
+        rows.append(_row(f"pack_time_n{n}", total, "s", target=target,
+                         passed=None if target is None else total < target, n=n,
+                         repeats=repeats, cv=0.24, mean_overlap=0.005, n_placed=c.n))
+        rows.append(_row(f"pack_calibration_time_n{n}", cal, "s", n=n, repeats=repeats))
+        rows.append(_row(f"pack_deposition_time_n{n}", dep, "s", n=n, repeats=repeats))
+        per_particle[n] = dep / n
+        rows.append(_row(f"pack_deposition_us_per_particle_n{n}", 1e6 * dep / n, "us", n=n))
+    if 10000 in per_particle and 100000 in per_particle:
+        ratio = per_particle[100000] / per_particle[10000]
+        rows.append(_row("per_particle_ratio_100k_vs_10k", ratio, "", target=1.5,
+                         passed=ratio < 1.5))
+
+    # 3. density and overlap table
+    n_tab = 1000 if quick else 14301
+    table = []
+    for cv in (0.0, 0.24, 0.32):
+        for mo in (0.005, 0.05):
+            t = time.perf_counter()
+            c = vs.pack(n_tab, cv=cv, mean_overlap=mo, rng=7)
+            dt = time.perf_counter() - t
+            s = vs.packing_stats(c)
+            ok = abs(s.mean_overlap / mo - 1) < 0.2
+            table.append((cv, mo, s, dt, c))
+            tag = f"cv{cv:g}_mo{mo:g}_n{n_tab}"
+            rows.append(_row(f"density_{tag}", s.density, "", n=n_tab, cv=cv, mean_overlap=mo,
+                             density_err=s.density_err, density_method=s.density_method,
+                             n_placed=c.n, n_in_rve=s.n_in_rve, seconds=dt))
+            rows.append(_row(f"mean_overlap_{tag}", s.mean_overlap, "", target=mo, passed=ok,
+                             n=n_tab, cv=cv, penalty=c.info["penalty"]))
+            rows.append(_row(f"coordination_{tag}", s.coordination, "", n=n_tab, cv=cv,
+                             mean_overlap=mo))
+
+    # 4. PoreSpy side by side (same run)
+    try:
+        p = _porespy(n_tab)
+    except ImportError as exc:  # porespy is the `bench` extra
+        rows.append(_row("porespy_skipped", float("nan"), "", note=str(exc)))
+        p = None
+    if p is not None:
+        rows.append(_row("porespy_pseudo_gravity_density_core", p["density_core"], "",
+                         n_spheres=round(p["n_spheres"]), side_voxels=p["side"], r_voxels=5,
+                         density_all=p["density_all"]))
+        rows.append(_row("porespy_pseudo_gravity_time", p["seconds"], "s",
+                         n_spheres=round(p["n_spheres"])))
+        ours = next(x for x in table if x[0] == 0.0 and x[1] == 0.005)
+        rows.append(_row("voxsinter_cv0_mo0.005_time_same_run", ours[3], "s", n=n_tab,
+                         n_placed=ours[4].n, density=ours[2].density))
+
+    _write(rows, table, p, quick)
+    _print(rows)
+    return rows
+
+
+def _write(rows, table, p, quick):
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    from voxsinter._atomic import atomic_path
+
+    with atomic_path(RESULTS / "packing.csv") as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in keys})
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    times = [(r["n"], r["value"]) for r in rows if r["name"].startswith("pack_time_n")]
+    deps = [(r["n"], r["value"]) for r in rows if r["name"].startswith("pack_deposition_time_n")]
+    fig, ax = plt.subplots(figsize=(5, 4))
+    ax.loglog(*zip(*times), "o-", label="pack() total")
+    ax.loglog(*zip(*deps), "s--", label="deposition only")
+    ns = np.array([t[0] for t in times], dtype=float)
+    ax.loglog(ns, deps[0][1] * ns / ns[0], ":", color="grey", label="linear in n")
+    ax.set_xlabel("particles requested n")
+    ax.set_ylabel("seconds (median)")
+    ax.set_title("vs.pack, CV 0.24, 0.5% overlap" + (" (quick)" if quick else ""))
+    ax.legend()
+    fig.tight_layout()
+    with atomic_path(RESULTS / "packing_times.png") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for mo, mk in ((0.005, "o"), (0.05, "s")):
+        sel = [x for x in table if x[1] == mo]
+        ax.errorbar([x[0] for x in sel], [x[2].density for x in sel],
+                    yerr=[x[2].density_err for x in sel], marker=mk, label=f"mean overlap {mo:g}")
+    if p is not None:
+        ax.axhline(p["density_core"], color="k", ls=":",
+                   label=f"PoreSpy pseudo-gravity ({round(p['n_spheres'])} spheres)")
+    ax.axhspan(0.55, 0.66, color="0.9", zorder=0, label="published random packings")
+    ax.set_xlabel("CV of radii")
+    ax.set_ylabel("green density in RVE")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(RESULTS / "packing_table.png") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+
+
+def _print(rows):
+    print(f"{'name':52s} {'value':>12s} {'unit':>4s} {'target':>8s} passed")
+    for r in rows:
+        v = r["value"]
+        vs_ = f"{v:12.5g}" if isinstance(v, float) and math.isfinite(v) else f"{v!s:>12}"
+        t = "" if r["target"] is None else f"{r['target']:g}"
+        ok = "" if r["passed"] is None else r["passed"]
+        print(f"{r['name']:52s} {vs_} {r['unit']:>4s} {t:>8s} {ok}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes only (well under a minute)")
+    main(quick=ap.parse_args().quick)
