@@ -438,6 +438,16 @@ def test_map_range_excludes_and_default_covers():
     assert d.n_cells == 3 and d.ca_edges[0] < -5 and d.ca_edges[-1] > -2
 
 
+def test_map_saf_range():
+    cells = table([1e-3, 1e-3, 1e-3, 1e-2], [0.3, 0.72, 0.95, 1.0])
+    m = vs.saf_ca_map(cells, bins=(4, 8), ca_range=(1e-4, 1e-1), saf_range=(0.6, 1.0))
+    np.testing.assert_allclose(m.saf_edges, np.linspace(0.6, 1.0, 9))
+    assert m.n_cells == 3 and m.n_outside == 1
+    assert m.counts[:, 2].sum() == 1 and m.counts[:, 7].sum() == 2  # 0.72; 0.95 and 1.0 (closed)
+    with pytest.raises(ValueError, match="saf_range"):
+        vs.saf_ca_map(cells, saf_range=(0.5, 1.2))
+
+
 def test_smoothed_peak_ignores_single_noisy_bin():
     # a broad cluster of 5 x 3 bins of 3 cells each, and one lone bin with 4 cells
     ca, saf = [], []

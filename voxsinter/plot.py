@@ -38,7 +38,7 @@ def _check_map(m):
         raise TypeError(f"m must be a SafCaMap (from vs.saf_ca_map), got {type(m).__name__}")
 
 
-def _isopores(ax, ca_edges, levels):
+def _isopores(ax, ca_edges, levels, saf_min=0.0):
     """Isopore lines PA/SA = c: SAF = 1 - c / (CA/SA), drawn over log10(CA/SA)."""
     x = np.linspace(ca_edges[0], ca_edges[-1], 200)
     if levels is None:
@@ -46,7 +46,7 @@ def _isopores(ax, ca_edges, levels):
         levels = [10.0**k for k in range(lo, hi + 1)]
     for c in levels:
         saf = 1.0 - c / 10.0**x
-        keep = saf >= 0.0
+        keep = saf >= saf_min
         if keep.sum() < 2:
             continue
         ax.plot(x[keep], saf[keep], color="0.35", lw=0.8, ls="--")
@@ -160,13 +160,13 @@ def plot_saf_ca_map(m, *, ax=None, isopores=None, log_counts=False, title=None):
     c = np.log10(1 + m.counts) if log_counts else m.counts
     mesh = ax.pcolormesh(m.ca_edges, m.saf_edges, c.T, cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label="log10(1 + cells)" if log_counts else "cells")
-    _isopores(ax, m.ca_edges, isopores)
+    _isopores(ax, m.ca_edges, isopores, m.saf_edges[0])
     if m.peak is not None:
         ax.plot(*m.peak, "x", color="w", ms=9, mew=2, label="peak")
         ax.plot(*m.peak_smoothed, "o", mfc="none", mec="w", ms=11, mew=1.5, label="smoothed")
         ax.legend(loc="lower right", fontsize=7)
     ax.set_xlim(m.ca_edges[0], m.ca_edges[-1])
-    ax.set_ylim(0, 1)
+    ax.set_ylim(m.saf_edges[0], m.saf_edges[-1])
     ax.set_xlabel("log10(CA/SA)")
     ax.set_ylabel("SAF")
     vv = f", V_V = {m.vv:.3f}" if m.vv is not None else ""
@@ -215,7 +215,7 @@ def plot_saf_ca_map_3d(m, *, ax=None, title=None):
             dy.ravel()[keep], h.ravel()[keep], color=colours, shade=True,
         )
     ax.set_xlim(m.ca_edges[0], m.ca_edges[-1])
-    ax.set_ylim(0, 1)
+    ax.set_ylim(m.saf_edges[0], m.saf_edges[-1])
     ax.set_xlabel("log10(CA/SA)")
     ax.set_ylabel("SAF")
     ax.set_zlabel("cells")
@@ -275,12 +275,15 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
         _check_map(last)
         ax.pcolormesh(last.ca_edges, last.saf_edges, last.counts.T, cmap="Greys", alpha=0.35)
         edges = last.ca_edges
+        saf_lim = (last.saf_edges[0], last.saf_edges[-1])
     elif ok.any():
         lo, hi = path.log_ca[ok].min(), path.log_ca[ok].max()
         edges = np.array([lo - 0.5, hi + 0.5])
     else:
         edges = np.array([-6.0, 0.0])
-    _isopores(ax, edges, isopores)
+    if maps is None:
+        saf_lim = (0.0, 1.0)
+    _isopores(ax, edges, isopores, saf_lim[0])
     ax.plot(path.log_ca[ok], path.saf[ok], "-", color="0.7", lw=0.8, zorder=1)
     if path.vv is not None:
         sc = ax.scatter(path.log_ca[ok], path.saf[ok], c=path.vv[ok], cmap="plasma", zorder=3, s=40)
@@ -302,7 +305,7 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
         ax.annotate(f"({mv})", mid, textcoords="offset points", xytext=(4, 4), fontsize=8,
                     color="C3")
     ax.set_xlim(edges[0], edges[-1])
-    ax.set_ylim(0, 1)
+    ax.set_ylim(*saf_lim)
     ax.set_xlabel("log10(CA/SA)")
     ax.set_ylabel("SAF")
     kind = "smoothed peak" if path.smoothed else "peak"

@@ -156,16 +156,16 @@ class SafCaMap:
     ca_edges : (nx + 1,) ndarray of float64
         Bin edges in log10(CA/SA).
     saf_edges : (ny + 1,) ndarray of float64
-        Bin edges in SAF (0 to 1).
+        Bin edges in SAF (0 to 1 unless ``saf_range`` narrows them).
     peak : (float, float) or None
         (log10(CA/SA), SAF) centre of the most frequent bin (first in C order on ties); None for
         an empty map.
     peak_smoothed : (float, float) or None
         The same after Gaussian smoothing of the counts with ``smooth`` bins standard deviation.
     n_cells : int
-        Cells binned (cells outside ``ca_range`` are not; see ``n_outside``).
+        Cells binned (cells outside ``ca_range`` or ``saf_range`` are not; see ``n_outside``).
     n_outside : int
-        Cells left out because their CA/SA falls outside the range.
+        Cells left out because their CA/SA or SAF falls outside the ranges.
     smooth : float
         Smoothing width in bins.
     vv : float or None
@@ -669,7 +669,9 @@ def _argmax_centre(counts, xc, yc):
     return (float(xc[i]), float(yc[j])), (int(i), int(j))
 
 
-def saf_ca_map(cells, *, bins=(20, 20), ca_range=None, smooth=1.0, vv=None) -> SafCaMap:
+def saf_ca_map(
+    cells, *, bins=(20, 20), ca_range=None, saf_range=(0.0, 1.0), smooth=1.0, vv=None
+) -> SafCaMap:
     """Frequency map of cells by log10(CA/SA) and SAF, with its peak.
 
     Parameters
@@ -682,6 +684,10 @@ def saf_ca_map(cells, *, bins=(20, 20), ca_range=None, smooth=1.0, vv=None) -> S
         (min, max) of CA/SA (not its log) spanned by the bins. Default: the cells' own range,
         widened by half a bin on each side ((1e-6, 1) for an empty table). Give one common range
         to every map of a series so that their bins agree.
+    saf_range : (float, float)
+        (min, max) of SAF spanned by the bins, within [0, 1]; default the whole [0, 1]. A
+        narrower range (e.g. (0.6, 1)) resolves dense sections whose cells all have SAF near 1;
+        cells outside it are not binned (``n_outside``).
     smooth : float
         Standard deviation, in bins, of the Gaussian smoothing used for ``peak_smoothed``
         (zero-padded at the map's borders); 0 makes it equal to ``peak``.
@@ -721,6 +727,11 @@ def saf_ca_map(cells, *, bins=(20, 20), ca_range=None, smooth=1.0, vv=None) -> S
     smooth = as_float(smooth, "smooth", min_value=0.0)
     if vv is not None:
         vv = as_float(vv, "vv", min_value=0.0, max_value=1.0)
+    srange = as_float_array(saf_range, "saf_range", shape=(2,))
+    if not (0.0 <= srange[0] < srange[1] <= 1.0):
+        raise ValueError(
+            f"saf_range must be (min, max) with 0 <= min < max <= 1, got {tuple(srange)}"
+        )
     x = np.log10(cells.ca_sa) if cells.n else np.zeros(0)
     y = cells.saf
     if ca_range is None:
@@ -738,8 +749,8 @@ def saf_ca_map(cells, *, bins=(20, 20), ca_range=None, smooth=1.0, vv=None) -> S
             raise ValueError(f"ca_range must be (min, max) with min < max, got {tuple(rng)}")
         lo, hi = float(np.log10(rng[0])), float(np.log10(rng[1]))
     ca_edges = np.linspace(lo, hi, nx + 1)
-    saf_edges = np.linspace(0.0, 1.0, ny + 1)
-    inside = (x >= lo) & (x <= hi)
+    saf_edges = np.linspace(srange[0], srange[1], ny + 1)
+    inside = (x >= lo) & (x <= hi) & (y >= srange[0]) & (y <= srange[1])
     counts, _, _ = np.histogram2d(x[inside], y[inside], bins=(ca_edges, saf_edges))
     counts = counts.astype(np.int64)
     n_cells = int(counts.sum())
