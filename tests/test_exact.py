@@ -634,3 +634,22 @@ def test_both_sides_of_each_contact_agree():
 def test_sphere_measures_hands_over():
     c = _random_compact(60, 2, scale=1.5)
     assert vs.sphere_measures(c, method="exact") == exact_measures(c)
+
+
+@pytest.mark.parametrize(
+    ("angle", "tol_ss"), [(0.0, 1e-12), (1e-9, 1e-7), (1e-6, 1e-9), (1e-3, 1e-11)]
+)
+def test_nearly_coincident_radical_planes(angle, tol_ss):
+    # neighbours 1 and 2 on (nearly) one ray with the same radical-plane distance 0.6 from
+    # sphere 0: the three radical planes (nearly) coincide and sphere 1 is squeezed to (almost)
+    # nothing; the plane crossing line is known to ~eps / angle only (ill-conditioned S_V^SS)
+    u = np.array([math.cos(angle), math.sin(angle), 0.0])
+    c = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], 1.5 * u])
+    r = np.array([1.0, math.sqrt(0.8), math.sqrt(1.45)])
+    comp = vs.Compact(c, r, box=BIG, rve=((-5, -0.3, -5), (5, 5, 5)))
+    v, a, b = exact_parts(comp)
+    ov, oa, ob = oracle_parts(c, r, comp.rve)
+    assert rel(v.sum(), ov) < 1e-9 and rel(a.sum(), oa) < 1e-9
+    assert rel(b.sum(), ob) < tol_ss
+    if angle == 0.0:  # one interface, the disc of sphere 0 in x = 0.6 cut by y >= -0.3
+        assert v[1] == 0.0

@@ -24,6 +24,14 @@ from numba import njit
 
 TWO_PI = 2.0 * math.pi
 
+# Planes whose unit normals differ by less than 1e-13 are treated as parallel (exact duplicates
+# from lattices or a contact disc lying in a window face differ by a few ulps): of two with the
+# same outward side only the tighter is kept. Planes crossing at a small angle theta above that
+# are kept; their common line inside the ball is then only known to ~eps / theta (an
+# ill-conditioned input, not a kernel error: volumes and areas stay accurate, the split of a
+# grain boundary between two nearly coincident contacts does not).
+PARALLEL_TOL2 = 1e-26
+
 # Candidate poles for the boundary integral: a golden-spiral set of directions; the pole whose
 # antipode is farthest from every cutting circle is used.
 _N_POLES = 64
@@ -376,14 +384,17 @@ def exact_parts(centers, radii, visit, indptr, nb_normal, nb_h, window, poles):
             npl += 1
         if empty:
             continue
-        # deduplicate: of (nearly) parallel planes with the same outward side keep the tighter
-        # (the first on a tie); opposite parallel planes with t_a + t_b <= 0 leave nothing.
+        # deduplicate: of parallel planes (normals within PARALLEL_TOL) with the same outward
+        # side keep the tighter (the first on a tie: window faces come first); opposite
+        # parallel planes with t_a + t_b <= 1e-14 leave nothing (a sphere squeezed to a plane).
         keep = 0
         for a in range(npl):
             drop = False
             for b in range(keep):
-                dot = nrm[a, 0] * nrm[b, 0] + nrm[a, 1] * nrm[b, 1] + nrm[a, 2] * nrm[b, 2]
-                if dot > 1.0 - 1e-14:
+                dx = nrm[a, 0] - nrm[b, 0]
+                dy = nrm[a, 1] - nrm[b, 1]
+                dz = nrm[a, 2] - nrm[b, 2]
+                if dx * dx + dy * dy + dz * dz < PARALLEL_TOL2:
                     if tt[a] < tt[b]:
                         # a is tighter: it replaces b
                         nrm[b, 0] = nrm[a, 0]
@@ -393,7 +404,10 @@ def exact_parts(centers, radii, visit, indptr, nb_normal, nb_h, window, poles):
                         src[b] = src[a]
                     drop = True
                     break
-                if dot < -1.0 + 1e-14 and tt[a] + tt[b] <= 1e-14:
+                sx = nrm[a, 0] + nrm[b, 0]
+                sy = nrm[a, 1] + nrm[b, 1]
+                sz = nrm[a, 2] + nrm[b, 2]
+                if sx * sx + sy * sy + sz * sz < PARALLEL_TOL2 and tt[a] + tt[b] <= 1e-14:
                     empty = True
                     break
             if empty:
