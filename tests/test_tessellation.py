@@ -391,6 +391,24 @@ def test_sections_pool_the_planes():
     assert cells.cell_labels is None
 
 
+def test_sections_without_enclosed_pores_skip_the_distance_transform(monkeypatch):
+    calls = []
+    real = tess._skiz
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(tess, "_skiz", spy)
+    solid = np.ones((12, 12, 12), bool)
+    solid[:, :, 0] = False  # a void face: every plane normal to z or y has an edge pore only
+    solid[6, 6, 6] = False  # one enclosed pore, in planes z = 6, y = 6, x = 6
+    cells = vs.tessellate_sections(solid, every=4, axes=(0, 1))  # planes 2, 6, 10
+    assert len(calls) == 2  # z = 6 and y = 6 only
+    assert cells.n == 2 and cells.n_total == 6 + 2
+    assert cells.total_ca == 6 * 144
+
+
 def test_sections_skip_and_degenerate():
     assert vs.tessellate_sections(np.ones((8, 8, 8), bool), every=4).n_total == 0
     void = vs.tessellate_sections(np.zeros((8, 8, 8), bool), every=4)
@@ -516,3 +534,9 @@ def test_synthetic_micrograph():
     assert cells.total_ca == pytest.approx(cells.section_area, rel=1e-12)
     m = vs.saf_ca_map(cells, bins=(12, 10))
     assert m.peak is not None and m.n_cells == cells.n
+    # the documented one call (voxsinter.io) gives the same section
+    # (pixels exactly at the Otsu level may go either way: io's convention, not ours)
+    read, spacing = vs.read_micrograph(path, pixel_size=0.05)
+    off = grey != threshold_otsu(grey)
+    np.testing.assert_array_equal(read[off], solid[off])
+    np.testing.assert_allclose(spacing, [0.05, 0.05])

@@ -508,11 +508,13 @@ def tessellate(
     >>> cells.ca.tolist(), cells.saf.round(3).tolist(), cells.total_ca == cells.section_area
     ([54.0, 54.0], [0.981, 0.981], True)
 
-    A binarised micrograph with its pixel size (``vs.read_micrograph`` reads a PNG/TIFF and
-    thresholds it by Otsu's method; not run here):
+    A micrograph: ``vs.read_micrograph`` reads a PNG/TIFF, thresholds it by Otsu's method and
+    returns the bool solid section with its pixel size (not run here: the path is relative to a
+    clone of the repository; data/micrograph.png is synthetic, pixel 0.05 um):
 
-    >>> image, pixel = vs.read_micrograph("data/micrograph.png")  # doctest: +SKIP
-    >>> cells = vs.tessellate(image, spacing=pixel)  # doctest: +SKIP
+    >>> solid, pixel = vs.read_micrograph("data/micrograph.png", pixel_size=0.05)  # doctest: +SKIP
+    >>> cells = vs.tessellate(solid, spacing=pixel)  # doctest: +SKIP
+    >>> vs.saf_ca_map(cells, bins=(12, 10)).peak  # doctest: +SKIP
     """
     solid = _as_section(section)
     spacing = as_spacing(spacing, 2)
