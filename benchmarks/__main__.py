@@ -27,7 +27,7 @@ from benchmarks._common import RESULTS, machine  # noqa: E402
 
 
 def discover() -> list[str]:
-    return sorted(p.stem[len("bench_"):] for p in HERE.glob("bench_*.py"))
+    return sorted(p.stem[len("bench_") :] for p in HERE.glob("bench_*.py"))
 
 
 def _fmt(v) -> str:
@@ -54,20 +54,36 @@ def summarise(results: dict[str, list[dict] | str], quick: bool, seconds: dict) 
         for r in rows:
             if "target" in r and r.get("target") not in (None, ""):
                 mark = "pass" if r.get("passed") else "FAIL"
-                lines.append(f"| {name} | {r.get('name', '')} | {_fmt(r.get('value', ''))} | "
-                             f"{r.get('unit', '')} | {r.get('target')} | {mark} |")
+                lines.append(
+                    f"| {name} | {r.get('name', '')} | {_fmt(r.get('value', ''))} | "
+                    f"{r.get('unit', '')} | {r.get('target')} | {mark} |"
+                )
             elif "name" in r and "value" in r:
-                others.append(f"| {name} | {r['name']} | {_fmt(r['value'])} | {r.get('unit', '')} |")
+                others.append(
+                    f"| {name} | {r['name']} | {_fmt(r['value'])} | {r.get('unit', '')} |"
+                )
     if others:
-        lines += ["", "Other figures:", "", "| benchmark | measure | value | unit |",
-                  "| --- | --- | --- | --- |", *others]
-    lines += ["", "Wall time per script: " + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items())]
+        lines += [
+            "",
+            "Other figures:",
+            "",
+            "| benchmark | measure | value | unit |",
+            "| --- | --- | --- | --- |",
+            *others,
+        ]
+    lines += [
+        "",
+        "Wall time per script: " + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()),
+    ]
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m benchmarks",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("--quick", action="store_true", help="small sizes, a few minutes in all")
     ap.add_argument("--only", nargs="*", default=None, help="run only these benchmarks")
     args = ap.parse_args(argv)

@@ -43,7 +43,9 @@ def machine() -> str:
     """One line naming this machine (for the summary)."""
     try:
         with open("/proc/cpuinfo") as fh:
-            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), "")
+            model = next(
+                (ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), ""
+            )
     except OSError:
         model = platform.processor()
     mem = ""
@@ -53,4 +55,6 @@ def machine() -> str:
             mem = f", {kb / 1024**2:.0f} GiB"
     except (OSError, StopIteration):
         pass
-    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores{mem}, {model}".strip(", ")
+    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores{mem}, {model}".strip(
+        ", "
+    )

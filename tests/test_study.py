@@ -1,4 +1,4 @@
-"""The main job end to end: the quick scene, its outputs, measure on its TIFF, interrupt + resume."""
+"""The main job end to end: the quick scene, its outputs, measure on its TIFF, interrupt, resume."""
 
 import csv
 import json
@@ -47,9 +47,19 @@ def test_quick_scene_completes_with_every_output(quick_run):
     assert res.complete
     scene = load_scene(DATA / "quick.toml")
     n_steps = 1 + len(scene["sintering"]["vv"])
-    for name in ["results.csv", "manifest.json", "scene.toml", "compacts/green.npz",
-                 "figures/sss_vs_vv.png", "figures/size_distribution.png", "figures/peak_path.png",
-                 "views/compact_green.png", "views/compact_final.png", "views/voxel_rve_final.png"]:
+    for name in [
+        "results.csv",
+        "manifest.json",
+        "scene.toml",
+        "compacts/green.npz",
+        "figures/sss_vs_vv.png",
+        "figures/size_distribution.png",
+        "figures/peak_path.png",
+        "views/compact_green.png",
+        "views/compact_final.png",
+        "views/voxel_rve_final.png",
+        "views/voxel_slices_final.png",
+    ]:
         assert (out / name).is_file(), name
     for k in range(n_steps):
         assert (out / "tiff" / f"step_{k:02d}.tif").is_file()
@@ -83,7 +93,9 @@ def test_results_table_columns_and_ranges(quick_run):
     for r in rows:
         for q in ("vv", "sv_sv", "sv_ss"):
             err = float(r[f"spheres_mc_{q}_err"])
-            assert abs(float(r[f"spheres_mc_{q}"]) - float(r[f"spheres_exact_{q}"])) <= 4 * err + 1e-12
+            assert (
+                abs(float(r[f"spheres_mc_{q}"]) - float(r[f"spheres_exact_{q}"])) <= 4 * err + 1e-12
+            )
     sss = [float(r["spheres_exact_sss"]) for r in rows]
     assert sss == sorted(sss)  # grain-boundary fraction rises with density
 
@@ -99,13 +111,14 @@ def test_tiff_is_readable_with_spacing_and_measure_reproduces_run(quick_run, tmp
     assert cli_main(["measure", str(tif), "--out", str(tmp_path), "--no-tessellation"]) == 0
     measured = _rows(tmp_path / "measures.csv")[0]
     for q in ("vv", "sv_sv", "sv_ss"):
-        assert math.isclose(float(measured[f"voxels_{q}"]), float(rows[1][f"voxels_{q}"]),
-                            rel_tol=1e-9)
+        assert math.isclose(
+            float(measured[f"voxels_{q}"]), float(rows[1][f"voxels_{q}"]), rel_tol=1e-9
+        )
 
 
 def test_bad_scene_fails_before_any_work(tmp_path):
     out = tmp_path / "never"
-    with pytest.raises(SceneError, match="sintering.vv"):
+    with pytest.raises(SceneError, match=r"sintering\.vv"):
         run_scene({"sintering": {"vv": [0.9, 1.5]}}, out=out)
     assert not out.exists()
     bad = tmp_path / "bad.toml"
@@ -133,9 +146,13 @@ views = false
 
 
 def _cli(args, env=None):
-    return subprocess.Popen([sys.executable, "-m", "voxsinter", *args, "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, **(env or {})})
+    return subprocess.Popen(
+        [sys.executable, "-m", "voxsinter", *args, "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_interrupt_then_resume_gives_the_uninterrupted_result(tmp_path):

@@ -31,7 +31,10 @@ def _ball_image(n=40):
 @pytest.mark.parametrize("color_by", ["radius", "cluster"])
 def test_matplotlib_compact_view(tmp_path, small_compact, color_by):
     out = tmp_path / "c.png"
-    assert view.write_compact_view(small_compact, out, color_by=color_by, backend="matplotlib") == "matplotlib"
+    assert (
+        view.write_compact_view(small_compact, out, color_by=color_by, backend="matplotlib")
+        == "matplotlib"
+    )
     assert _not_blank(out)
 
 
@@ -39,6 +42,10 @@ def test_matplotlib_voxel_view(tmp_path):
     out = tmp_path / "v.png"
     view.write_voxel_view(_ball_image(), out, backend="matplotlib")
     assert _not_blank(out)
+    view.write_slices_view(
+        _ball_image().astype(np.int32) * 3, tmp_path / "s.png", backend="matplotlib"
+    )
+    assert _not_blank(tmp_path / "s.png")
 
 
 def test_pyvista_views_when_rendering_works(tmp_path, small_compact):
@@ -48,7 +55,9 @@ def test_pyvista_views_when_rendering_works(tmp_path, small_compact):
     a, b = tmp_path / "c.png", tmp_path / "v.png"
     assert view.write_compact_view(small_compact, a, size=(300, 300)) == "pyvista"
     assert view.write_voxel_view(_ball_image(), b, size=(300, 300)) == "pyvista"
-    assert _not_blank(a) and _not_blank(b)
+    c = tmp_path / "s.png"
+    assert view.write_slices_view(_ball_image().astype(np.int32), c, size=(300, 300)) == "pyvista"
+    assert _not_blank(a) and _not_blank(b) and _not_blank(c)
 
 
 def test_bad_arguments(tmp_path, small_compact):

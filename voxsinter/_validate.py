@@ -24,7 +24,9 @@ def as_rng(rng, name: str = "rng") -> np.random.Generator:
     if rng is None or isinstance(rng, np.random.SeedSequence):
         return np.random.default_rng(rng)
     if isinstance(rng, bool) or not isinstance(rng, numbers.Integral):
-        raise TypeError(f"{name} must be a numpy Generator, an int seed or None, got {type(rng).__name__}")
+        raise TypeError(
+            f"{name} must be a numpy Generator, an int seed or None, got {type(rng).__name__}"
+        )
     if rng < 0:
         raise ValueError(f"{name} seed must be >= 0, got {rng}")
     return np.random.default_rng(int(rng))

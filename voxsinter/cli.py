@@ -21,8 +21,14 @@ def _cmd_run(args) -> int:
     from voxsinter.study import run_scene
 
     t0 = time.perf_counter()
-    res = run_scene(args.scene, out=args.out, quick=args.quick, resume=args.resume,
-                    progress=not args.no_progress, log=_log)
+    res = run_scene(
+        args.scene,
+        out=args.out,
+        quick=args.quick,
+        resume=args.resume,
+        progress=not args.no_progress,
+        log=_log,
+    )
     rows = res.rows
     print(f"results in {res.out} ({len(rows)} steps, {time.perf_counter() - t0:.1f} s)")
     _print_rows(rows)
@@ -33,7 +39,9 @@ def _print_rows(rows) -> None:
     if not rows:
         return
     prefixes = sorted({k[: -len("_vv")] for k in rows[0] if k.endswith("_vv") and k != "target_vv"})
-    head = f"{'step':>4} {'label':>9} " + " ".join(f"{p + ' vv':>18} {p + ' sss':>18}" for p in prefixes)
+    head = f"{'step':>4} {'label':>9} " + " ".join(
+        f"{p + ' vv':>18} {p + ' sss':>18}" for p in prefixes
+    )
     print(head)
     for r in rows:
         cells = " ".join(f"{r[p + '_vv']:18.5f} {r[p + '_sss']:18.5f}" for p in prefixes)
@@ -44,11 +52,18 @@ def _cmd_pack(args) -> int:
     import voxsinter as vs
 
     t0 = time.perf_counter()
-    compact = vs.pack(args.n, cv=args.cv, mean_overlap=args.overlap, box=args.box, rng=args.seed,
-                      progress=not args.no_progress)
+    compact = vs.pack(
+        args.n,
+        cv=args.cv,
+        mean_overlap=args.overlap,
+        box=args.box,
+        rng=args.seed,
+        progress=not args.no_progress,
+    )
     if args.voids:
-        compact = vs.agglomerate(compact, n_voids=args.voids, void_radius=args.void_radius,
-                                 rng=args.seed + 1)
+        compact = vs.agglomerate(
+            compact, n_voids=args.voids, void_radius=args.void_radius, rng=args.seed + 1
+        )
     elapsed = time.perf_counter() - t0
     stats = vs.packing_stats(compact)
     path = compact.save(args.output)
@@ -70,8 +85,11 @@ def _cmd_measure(args) -> int:
     out = Path(args.out)
     directions = args.directions if args.directions == "iur" else int(args.directions)
     m = vs.image_measures(image, spacing=spacing, directions=directions, rng=args.seed)
-    row = {"image": str(args.image), "shape": "x".join(map(str, image.shape)),
-           "spacing": " ".join(repr(float(s)) for s in spacing)}
+    row = {
+        "image": str(args.image),
+        "shape": "x".join(map(str, image.shape)),
+        "spacing": " ".join(repr(float(s)) for s in spacing),
+    }
     for key in ("vv", "vv_err", "sv_ss", "sv_ss_err", "sv_sv", "sv_sv_err"):
         row[f"voxels_{key}"] = getattr(m, key)
     row["voxels_sss"], row["voxels_sss_err"] = m.sss, m.sss_err
@@ -92,8 +110,12 @@ def _cmd_measure(args) -> int:
     w.writeheader()
     w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
     write_text(out / "measures.csv", buf.getvalue())
-    print(json.dumps({k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                      for k, v in row.items()}, indent=2))
+    print(
+        json.dumps(
+            {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()},
+            indent=2,
+        )
+    )
     return 0
 
 
@@ -112,8 +134,10 @@ def _cmd_bench(args) -> int:
     try:
         from benchmarks.__main__ import main as bench_main
     except ImportError:
-        raise SystemExit("voxsinter bench runs from a clone of the repository (benchmarks/ is "
-                         "not installed with the package): cd into it and run python -m benchmarks")
+        raise SystemExit(  # noqa: B904 - a message, not a chained error
+            "voxsinter bench runs from a clone of the repository (benchmarks/ is "
+            "not installed with the package): cd into it and run python -m benchmarks"
+        )
     return bench_main(["--quick"] if args.quick else [])
 
 
@@ -128,9 +152,13 @@ def _cmd_scene(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="voxsinter", description=(
-        "Virtual powder compacts: pack, sinter, render to voxels and measure, checked against "
-        "exact sphere geometry."))
+    p = argparse.ArgumentParser(
+        prog="voxsinter",
+        description=(
+            "Virtual powder compacts: pack, sinter, render to voxels and measure, checked against "
+            "exact sphere geometry."
+        ),
+    )
     p.add_argument("--version", action="version", version=f"voxsinter {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 

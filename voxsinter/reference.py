@@ -29,7 +29,9 @@ def simple_cubic(radius: float) -> Compact:
     >>> simple_cubic(0.4).n
     8
     """
-    radius = as_float(radius, "radius", min_value=0.0, max_value=0.5 * math.sqrt(3.0), min_inclusive=False)
+    radius = as_float(
+        radius, "radius", min_value=0.0, max_value=0.5 * math.sqrt(3.0), min_inclusive=False
+    )
     corners = np.array(list(itertools.product((0.0, 1.0), repeat=3)))
     # the box must hold the largest particle: use the smallest cube about the unit cell that does
     pad = max(0.0, radius - 0.5)

@@ -1,4 +1,5 @@
-"""Scene files: the TOML description of a study (packing, agglomeration, sintering, measures, outputs).
+"""Scene files: the TOML description of a study (packing, agglomeration, sintering, measures,
+outputs).
 
 Every key has a default (so an empty file is the built-in default scene); an unknown key, a value of
 the wrong type or an impossible value is a :class:`SceneError` (a ValueError) that names the key
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import itertools
 import json
 import math
 import numbers
@@ -20,7 +22,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["DEFAULT_SCENE", "SceneError", "load_scene", "quick_scene", "scene_hash", "scene_to_toml"]
+__all__ = [
+    "DEFAULT_SCENE",
+    "SceneError",
+    "load_scene",
+    "quick_scene",
+    "scene_hash",
+    "scene_to_toml",
+]
 
 #: Format version of scene files this voxsinter understands (``version`` key).
 SCENE_VERSION = 1
@@ -47,9 +56,8 @@ def _float(lo=None, hi=None, lo_open=False, hi_open=False):
     def check(key, v):
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
             raise SceneError(f"{key} must be a finite number, got {v!r}")
-        bad = (
-            (lo is not None and (v < lo or (lo_open and v == lo)))
-            or (hi is not None and (v > hi or (hi_open and v == hi)))
+        bad = (lo is not None and (v < lo or (lo_open and v == lo))) or (
+            hi is not None and (v > hi or (hi_open and v == hi))
         )
         if bad:
             raise SceneError(f"{key} must be in {_range(lo, hi, lo_open, hi_open)}, got {v}")
@@ -60,7 +68,11 @@ def _float(lo=None, hi=None, lo_open=False, hi_open=False):
 
 
 def _range(lo, hi, lo_open, hi_open):
-    return f"{'(' if lo_open else '['}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}{')' if hi_open else ']'}"
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    low = "-inf" if lo is None else lo
+    high = "inf" if hi is None else hi
+    return f"{left}{low}, {high}{right}"
 
 
 def _bool(key, v):
@@ -88,7 +100,7 @@ def _optional(inner):
             return None
         return inner(key, v)
 
-    check.doc = f"{inner.doc}, or \"none\""
+    check.doc = f'{inner.doc}, or "none"'
     return check
 
 
@@ -111,7 +123,7 @@ def _vv_list(key, v):
         if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0 < x < 1:
             raise SceneError(f"{key}[{k}] must be a solid fraction in (0, 1), got {x!r}")
         out.append(float(x))
-    if any(b <= a for a, b in zip(out, out[1:])):
+    if any(b <= a for a, b in itertools.pairwise(out)):
         raise SceneError(f"{key} must be strictly increasing, got {out}")
     return out
 
@@ -124,10 +136,12 @@ def _sphere_methods(key, v):
     if isinstance(v, str):
         v = [] if v.lower() == "none" else [v]
     if not isinstance(v, list):
-        raise SceneError(f"{key} must be a list drawn from {allowed} (or \"none\"), got {v!r}")
+        raise SceneError(f'{key} must be a list drawn from {allowed} (or "none"), got {v!r}')
     for x in v:
         if x not in allowed:
-            raise SceneError(f"{key} entries must be one of {', '.join(map(repr, allowed))}; got {x!r}")
+            raise SceneError(
+                f"{key} entries must be one of {', '.join(map(repr, allowed))}; got {x!r}"
+            )
     return list(dict.fromkeys(v))
 
 
@@ -137,14 +151,19 @@ _sphere_methods.doc = "list drawn from 'mc', 'qmc', 'exact' (or \"none\")"
 def _directions(key, v):
     if v in (3, 13, "iur"):
         return v
-    raise SceneError(f"{key} must be 3, 13 or \"iur\", got {v!r}")
+    raise SceneError(f'{key} must be 3, 13 or "iur", got {v!r}')
 
 
-_directions.doc = "3, 13 or \"iur\""
+_directions.doc = '3, 13 or "iur"'
 
 
 def _axes(key, v):
-    if not isinstance(v, list) or not v or any(a not in (0, 1, 2) for a in v) or len(set(v)) != len(v):
+    if (
+        not isinstance(v, list)
+        or not v
+        or any(a not in (0, 1, 2) for a in v)
+        or len(set(v)) != len(v)
+    ):
         raise SceneError(f"{key} must be a list of distinct axes from 0, 1, 2, got {v!r}")
     return list(v)
 
@@ -154,7 +173,11 @@ _axes.doc = "list of distinct axes from 0, 1, 2"
 # ---- the schema: section -> key -> (default, validator, description) ------------------------
 SCHEMA: dict[str, dict[str, tuple]] = {
     "scene": {
-        "name": ("alumina CV 0.24, isotropic", None, "a name for the study (used in figure titles)"),
+        "name": (
+            "alumina CV 0.24, isotropic",
+            None,
+            "a name for the study (used in figure titles)",
+        ),
         "version": (SCENE_VERSION, _int(1), "scene format version"),
         "seed": (2005, _int(0), "master seed: every random stage derives its seed from it"),
     },
@@ -171,7 +194,11 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     },
     "sintering": {
         "model": ("isotropic", _choice("isotropic", "mass_conserving", "lpr"), "sintering model"),
-        "vv": ([0.75, 0.85, 0.90, 0.95], _vv_list, "V_V^S at which steps are recorded (after green)"),
+        "vv": (
+            [0.75, 0.85, 0.90, 0.95],
+            _vv_list,
+            "V_V^S at which steps are recorded (after green)",
+        ),
         "include_green": (True, _bool, "record the green compact as the first step"),
         "mu_n": (0.1, _float(0, None, True), "LPR normal viscosity"),
         "mu_t": (0.01, _float(0, None, True), "LPR tangential viscosity"),
@@ -223,10 +250,10 @@ def load_scene(scene=None) -> dict:
     >>> s = load_scene({"packing": {"n": 500}})
     >>> s["packing"]["n"], s["packing"]["cv"]
     (500, 0.24)
-    >>> load_scene({"packing": {"nn": 5}})
+    >>> load_scene({"packing": {"nn": 5}})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    voxsinter.scene.SceneError: unknown key packing.nn; allowed keys in [packing]: compact, n, cv, mean_overlap, box
+    voxsinter.scene.SceneError: unknown key packing.nn; allowed keys in [packing]: ...
     """
     source = "<dict>"
     if scene is None:
@@ -240,7 +267,9 @@ def load_scene(scene=None) -> dict:
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"{source} is not valid TOML: {exc}") from None
     else:
-        raise TypeError(f"scene must be a path, a TOML string, a dict or None, got {type(scene).__name__}")
+        raise TypeError(
+            f"scene must be a path, a TOML string, a dict or None, got {type(scene).__name__}"
+        )
     out = _defaults()
     for sec, values in raw.items():
         if sec not in SCHEMA:
@@ -262,7 +291,9 @@ def load_scene(scene=None) -> dict:
     if not isinstance(out["scene"]["name"], str):
         raise SceneError(f"scene.name must be a string, got {out['scene']['name']!r}")
     if out["measures"]["voxels"] and out["measures"]["voxels"] < 16:
-        raise SceneError(f"measures.voxels must be 0 (none) or at least 16, got {out['measures']['voxels']}")
+        raise SceneError(
+            f"measures.voxels must be 0 (none) or at least 16, got {out['measures']['voxels']}"
+        )
     if out["measures"]["tessellation"] and not out["measures"]["voxels"]:
         raise SceneError("measures.tessellation needs voxel images: set measures.voxels > 0")
     if not out["measures"]["spheres"] and not out["measures"]["voxels"]:

@@ -1,4 +1,4 @@
-"""A scene run end to end: pack -> agglomerate -> sinter -> measure -> tables, figures, TIFFs, views.
+"""A scene run end to end: pack, agglomerate, sinter, measure; tables, figures, TIFFs, views.
 
 The results folder (``out``) holds:
 
@@ -83,8 +83,18 @@ def _versions() -> dict:
     import importlib.metadata as md
 
     out = {"python": sys.version.split()[0]}
-    for pkg in ("voxsinter", "numpy", "scipy", "numba", "scikit-image", "tifffile", "matplotlib",
-                "pyamg", "pyvista", "vtk"):
+    for pkg in (
+        "voxsinter",
+        "numpy",
+        "scipy",
+        "numba",
+        "scikit-image",
+        "tifffile",
+        "matplotlib",
+        "pyamg",
+        "pyvista",
+        "vtk",
+    ):
         try:
             out[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
@@ -99,8 +109,9 @@ def _seeds(master: int) -> dict:
     return {n: int(c.generate_state(1)[0]) for n, c in zip(names, children)}
 
 
-def run_scene(scene=None, *, out="voxsinter-results", quick=False, resume=False, progress=False,
-              log=None) -> StudyResult:
+def run_scene(
+    scene=None, *, out="voxsinter-results", quick=False, resume=False, progress=False, log=None
+) -> StudyResult:
     """Run a study described by a scene and write its results folder.
 
     Parameters
@@ -207,8 +218,10 @@ class _Run:
         except KeyboardInterrupt:
             self._write_csv()
             self._write_manifest("interrupted")
-            self.say(f"interrupted: {len(self.rows)} completed step(s) kept in {self.out}; "
-                     "rerun with --resume to continue")
+            self.say(
+                f"interrupted: {len(self.rows)} completed step(s) kept in {self.out}; "
+                "rerun with --resume to continue"
+            )
             raise
         except BaseException as exc:
             self._write_csv()
@@ -248,17 +261,30 @@ class _Run:
             if pk["compact"]:
                 compact = Compact.load(pk["compact"])
             else:
-                self.say(f"packing {pk['n']} particles (cv {pk['cv']}, overlap {pk['mean_overlap']})")
-                compact = vs.pack(pk["n"], cv=pk["cv"], mean_overlap=pk["mean_overlap"],
-                                  box=pk["box"], rng=self.seeds["packing"], progress=self.progress)
+                self.say(
+                    f"packing {pk['n']} particles (cv {pk['cv']}, overlap {pk['mean_overlap']})"
+                )
+                compact = vs.pack(
+                    pk["n"],
+                    cv=pk["cv"],
+                    mean_overlap=pk["mean_overlap"],
+                    box=pk["box"],
+                    rng=self.seeds["packing"],
+                    progress=self.progress,
+                )
         if ag["n_voids"]:
             with self.timer("agglomeration"):
-                compact = vs.agglomerate(compact, n_voids=ag["n_voids"],
-                                         void_radius=ag["void_radius"],
-                                         rng=self.seeds["agglomeration"])
+                compact = vs.agglomerate(
+                    compact,
+                    n_voids=ag["n_voids"],
+                    void_radius=ag["void_radius"],
+                    rng=self.seeds["agglomeration"],
+                )
         with self.timer("packing_stats"):
             stats = vs.packing_stats(compact)
-        self.manifest["packing"] = {k: _plain(getattr(stats, k)) for k in stats.__dataclass_fields__}
+        self.manifest["packing"] = {
+            k: _plain(getattr(stats, k)) for k in stats.__dataclass_fields__
+        }
         self.say(f"green compact: {compact.n} particles, density {stats.density:.4f}")
         compact.save(path)
         return compact
@@ -271,8 +297,9 @@ class _Run:
         targets = list(sn["vv"])
         steps = []
         if sn["include_green"]:
-            steps.append({"step": 0, "label": "green", "target_vv": math.nan,
-                          "make": lambda: (green, {})})
+            steps.append(
+                {"step": 0, "label": "green", "target_vv": math.nan, "make": lambda: (green, {})}
+            )
         first = len(steps)
         if sn["model"] in ("isotropic", "mass_conserving"):
             method = "radius_growth" if sn["model"] == "isotropic" else "mass_conserving"
@@ -281,14 +308,16 @@ class _Run:
                 def thunk():
                     with self.timer("sintering"):
                         (c,) = vs.sinter_isotropic(green, vv=[target], method=method)
-                    extra = {key: c.info[key] for key in ("scale", "shrinkage") if key in c.info}
+                    record = c.info.get("sintering", {})
+                    extra = {key: record[key] for key in ("scale", "shrinkage") if key in record}
                     return c, extra
 
                 return thunk
 
             for k, t in enumerate(targets):
-                steps.append({"step": first + k, "label": f"vv={t:g}", "target_vv": t,
-                              "make": make(k, t)})
+                steps.append(
+                    {"step": first + k, "label": f"vv={t:g}", "target_vv": t, "make": make(k, t)}
+                )
         else:
             lpr_states: dict[int, tuple] = {}
 
@@ -303,8 +332,9 @@ class _Run:
                 return thunk
 
             for k, t in enumerate(targets):
-                steps.append({"step": first + k, "label": f"vv={t:g}", "target_vv": t,
-                              "make": make_lpr(k)})
+                steps.append(
+                    {"step": first + k, "label": f"vv={t:g}", "target_vv": t, "make": make_lpr(k)}
+                )
         return steps
 
     def _run_lpr(self, green, targets, states):
@@ -312,9 +342,16 @@ class _Run:
 
         sn = self.scene["sintering"]
         with self.timer("sintering"):
-            run = vs.sinter_lpr(green, mu_n=sn["mu_n"], mu_t=sn["mu_t"], v0=sn["v0"],
-                                until_vv=targets[-1], max_steps=sn["max_steps"],
-                                solver=sn["solver"], progress=self.progress)
+            run = vs.sinter_lpr(
+                green,
+                mu_n=sn["mu_n"],
+                mu_t=sn["mu_t"],
+                v0=sn["v0"],
+                until_vv=targets[-1],
+                max_steps=sn["max_steps"],
+                solver=sn["solver"],
+                progress=self.progress,
+            )
             k = 0
             for state in run:
                 while k < len(targets) and state.vv >= targets[k]:
@@ -352,17 +389,25 @@ class _Run:
         ms, outs = self.scene["measures"], self.scene["outputs"]
         k = spec["step"]
         self.say(f"step {k} ({spec['label']}): measuring {compact.n} particles")
-        row = {"step": k, "label": spec["label"], "target_vv": spec["target_vv"],
-               "n_particles": compact.n}
-        row.update(scale=extra.get("scale", math.nan), shrinkage=extra.get("shrinkage", math.nan),
-                   time=extra.get("time", math.nan))
+        row = {
+            "step": k,
+            "label": spec["label"],
+            "target_vv": spec["target_vv"],
+            "n_particles": compact.n,
+        }
+        row.update(
+            scale=extra.get("scale", math.nan),
+            shrinkage=extra.get("shrinkage", math.nan),
+            time=extra.get("time", math.nan),
+        )
         if outs["save_compacts"] or self.scene["sintering"]["model"] == "lpr":
             compact.save(self.out / "compacts" / f"step_{k:02d}.npz")
         reference = math.nan
         for method in ms["spheres"]:
             with self.timer(f"spheres_{method}"):
-                m = vs.sphere_measures(compact, method=method, n_points=ms["n_points"],
-                                       rng=self.seeds["spheres"] + k)
+                m = vs.sphere_measures(
+                    compact, method=method, n_points=ms["n_points"], rng=self.seeds["spheres"] + k
+                )
             _put(row, f"spheres_{method}", m)
             if math.isnan(reference):
                 reference = m.vv
@@ -373,8 +418,12 @@ class _Run:
             solid = image > 0 if labels else image
             spacing = (compact.rve[1] - compact.rve[0])[::-1] / np.array(image.shape)
             with self.timer("image_measures"):
-                m = vs.image_measures(image, spacing=spacing, directions=ms["directions"],
-                                      rng=self.seeds["voxels"] + k)
+                m = vs.image_measures(
+                    image,
+                    spacing=spacing,
+                    directions=ms["directions"],
+                    rng=self.seeds["voxels"] + k,
+                )
             _put(row, "voxels", m)
             if math.isnan(reference):
                 reference = m.vv
@@ -394,8 +443,9 @@ class _Run:
 
         ms = self.scene["measures"]
         with self.timer("tessellation"):
-            cells = vs.tessellate_sections(solid, every=ms["tessellation_every"],
-                                           axes=tuple(ms["tessellation_axes"]))
+            cells = vs.tessellate_sections(
+                solid, every=ms["tessellation_every"], axes=tuple(ms["tessellation_axes"])
+            )
             cmap = vs.saf_ca_map(cells)
         self.maps.append(cmap)
         self.map_vv.append(row["vv_reference"])
@@ -443,10 +493,17 @@ class _Run:
 
             with self.timer("views"):
                 last = self.rows[-1]["step"]
-                compact = Compact.load(self.out / "compacts" / f"step_{last:02d}.npz") if (
-                    self.out / "compacts" / f"step_{last:02d}.npz").exists() else green
-                notes = view.write_views(green, compact, self.out / "views",
-                                         voxels=min(self.scene["measures"]["voxels"] or 96, 128))
+                compact = (
+                    Compact.load(self.out / "compacts" / f"step_{last:02d}.npz")
+                    if (self.out / "compacts" / f"step_{last:02d}.npz").exists()
+                    else green
+                )
+                notes = view.write_views(
+                    green,
+                    compact,
+                    self.out / "views",
+                    voxels=min(self.scene["measures"]["voxels"] or 96, 128),
+                )
             self.manifest["views"] = notes
 
     def _curve_figure(self):
@@ -479,7 +536,9 @@ class _Run:
         ax.hist(r, bins=50, density=True, alpha=0.6, label=f"{len(r)} radii")
         if sigma > 0:
             x = np.linspace(r.min() * 0.9, r.max() * 1.1, 300)
-            pdf = np.exp(-((np.log(x / median)) ** 2) / (2 * sigma**2)) / (x * sigma * np.sqrt(2 * np.pi))
+            pdf = np.exp(-((np.log(x / median)) ** 2) / (2 * sigma**2)) / (
+                x * sigma * np.sqrt(2 * np.pi)
+            )
             ax.plot(x, pdf, "k-", label=f"log-normal fit: median {median:.4g}, sigma {sigma:.3f}")
         ax.set_xlabel("radius (RVE units)")
         ax.set_ylabel("probability density")
@@ -504,8 +563,8 @@ def _put(row: dict, prefix: str, m) -> None:
 
 
 def _fmt(v):
-    if isinstance(v, float):
-        return repr(v)  # round-trip exact: bit-identical CSVs for identical runs
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # round-trip exact: bit-identical CSVs for identical runs
     return "" if v is None else v
 
 

@@ -1,4 +1,4 @@
-"""3-D views: spheres as glyphs and the voxel RVE as a surface with a cut-away (pyvista, off-screen).
+"""3-D views: spheres as glyphs, the voxel RVE as a surface with a cut-away (pyvista, off-screen).
 
 The VTK wheel links no OpenGL library and loads one at run time; with none present the process
 segfaults instead of raising. So before the first render we probe off-screen rendering in a
@@ -21,7 +21,13 @@ import numpy as np
 from voxsinter._atomic import atomic_path
 from voxsinter.compact import Compact
 
-__all__ = ["pyvista_available", "write_compact_view", "write_views", "write_voxel_view"]
+__all__ = [
+    "pyvista_available",
+    "write_compact_view",
+    "write_slices_view",
+    "write_views",
+    "write_voxel_view",
+]
 
 _PROBE = """
 import os
@@ -41,8 +47,9 @@ def pyvista_available() -> tuple[bool, str]:
     env = dict(os.environ)
     env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     try:
-        r = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                           timeout=120, env=env)
+        r = subprocess.run(
+            [sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=120, env=env
+        )
     except (subprocess.TimeoutExpired, OSError) as exc:
         return False, f"off-screen rendering probe failed: {exc}"
     if r.returncode == 0 and r.stdout.strip().endswith("ok"):
@@ -50,8 +57,10 @@ def pyvista_available() -> tuple[bool, str]:
     if "No module named" in r.stderr:
         return False, "pyvista is not installed (pip install 'voxsinter[viz]')"
     why = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit code {r.returncode}"
-    return False, (f"pyvista cannot render off-screen ({why}); install an OpenGL library "
-                   "(bash scripts/install-gl.sh)")
+    return False, (
+        f"pyvista cannot render off-screen ({why}); install an OpenGL library "
+        "(bash scripts/install-gl.sh)"
+    )
 
 
 def _pv():
@@ -67,8 +76,9 @@ def _cutaway_mask(points: np.ndarray, window: np.ndarray) -> np.ndarray:
     return ~np.all(points > mid, axis=1)
 
 
-def write_compact_view(compact: Compact, path, *, color_by="radius", size=(900, 800),
-                       backend=None) -> str:
+def write_compact_view(
+    compact: Compact, path, *, color_by="radius", size=(900, 800), backend=None
+) -> str:
     """Render the spheres that meet the RVE as a PNG, with one octant cut away.
 
     Parameters
@@ -101,12 +111,19 @@ def write_compact_view(compact: Compact, path, *, color_by="radius", size=(900, 
             cloud["diameter"] = 2 * radii
             cloud[color_by] = scalars
             res = 10 if len(radii) > 20000 else 16
-            glyphs = cloud.glyph(geom=pv.Sphere(radius=0.5, theta_resolution=res,
-                                                phi_resolution=res),
-                                 scale="diameter", orient=False)
+            glyphs = cloud.glyph(
+                geom=pv.Sphere(radius=0.5, theta_resolution=res, phi_resolution=res),
+                scale="diameter",
+                orient=False,
+            )
             p = pv.Plotter(off_screen=True, window_size=size)
-            p.add_mesh(glyphs, scalars=color_by, cmap="viridis", smooth_shading=True,
-                       scalar_bar_args={"title": color_by})
+            p.add_mesh(
+                glyphs,
+                scalars=color_by,
+                cmap="viridis",
+                smooth_shading=True,
+                scalar_bar_args={"title": color_by},
+            )
             p.add_mesh(pv.Box(bounds=_bounds(compact.rve)), style="wireframe", color="black")
             p.camera_position = "iso"
             p.screenshot(str(tmp))
@@ -120,18 +137,23 @@ def write_voxel_view(solid: np.ndarray, path, *, window=None, size=(900, 800), b
     """Render a 3-D bool solid image (z, y, x) as a surface with one octant cut away (PNG)."""
     solid = np.asarray(solid)
     if solid.ndim != 3 or solid.dtype != bool:
-        raise ValueError(f"solid must be a 3-D bool image, got shape {solid.shape} dtype {solid.dtype}")
+        raise ValueError(
+            f"solid must be a 3-D bool image, got shape {solid.shape} dtype {solid.dtype}"
+        )
     window = np.array([[0, 0, 0], [1, 1, 1]], float) if window is None else np.asarray(window)
     backend = _pick_backend(backend)
     cut = solid.copy()
     nz, ny, nx = cut.shape
-    cut[nz // 2:, ny // 2:, nx // 2:] = False
+    cut[nz // 2 :, ny // 2 :, nx // 2 :] = False
     with atomic_path(path, suffix=".png") as tmp:
         if backend == "pyvista":
             pv = _pv()
             h = (window[1] - window[0]) / np.array([nx, ny, nz])
-            grid = pv.ImageData(dimensions=(nx + 2, ny + 2, nz + 2), spacing=tuple(h),
-                                origin=tuple(window[0] - 0.5 * h))
+            grid = pv.ImageData(
+                dimensions=(nx + 2, ny + 2, nz + 2),
+                spacing=tuple(h),
+                origin=tuple(window[0] - 0.5 * h),
+            )
             padded = np.pad(cut, 1).astype(np.float32)
             grid.point_data["solid"] = padded.ravel(order="C")  # x fastest = C order of (z, y, x)
             surf = grid.contour([0.5], scalars="solid")
@@ -157,11 +179,58 @@ def write_views(green: Compact, final: Compact, outdir, *, voxels=128) -> dict:
         warnings.warn(f"3-D views fall back to matplotlib: {reason}", RuntimeWarning, stacklevel=2)
     write_compact_view(green, outdir / "compact_green.png", backend=backend)
     write_compact_view(final, outdir / "compact_final.png", backend=backend)
-    write_compact_view(final, outdir / "compact_final_clusters.png", color_by="cluster",
-                       backend=backend)
-    solid = vs.voxelize(final, voxels)
-    write_voxel_view(solid, outdir / "voxel_rve_final.png", window=final.rve, backend=backend)
+    labels = vs.voxelize(final, voxels, labels=True)
+    write_voxel_view(labels > 0, outdir / "voxel_rve_final.png", window=final.rve, backend=backend)
+    write_slices_view(labels, outdir / "voxel_slices_final.png", window=final.rve, backend=backend)
     return {"backend": backend, "reason": reason}
+
+
+def write_slices_view(
+    labels: np.ndarray, path, *, window=None, size=(900, 800), backend=None
+) -> str:
+    """Three orthogonal cut planes through a 3-D label (or solid) image, grains in random colours.
+
+    Void is drawn black; each grain label gets a colour from a fixed shuffled palette so that
+    neighbouring grains differ.
+    """
+    labels = np.asarray(labels)
+    if labels.ndim != 3:
+        raise ValueError(f"labels must be a 3-D image, got shape {labels.shape}")
+    window = np.array([[0, 0, 0], [1, 1, 1]], float) if window is None else np.asarray(window)
+    backend = _pick_backend(backend)
+    # a deterministic shuffle of label values so that neighbours get distinct colours
+    values = labels.astype(np.int64)
+    shuffled = np.where(values > 0, (values * 2654435761) % 997 + 1, 0).astype(np.float32)
+    nz, ny, nx = labels.shape
+    with atomic_path(path, suffix=".png") as tmp:
+        if backend == "pyvista":
+            pv = _pv()
+            h = (window[1] - window[0]) / np.array([nx, ny, nz])
+            grid = pv.ImageData(
+                dimensions=(nx + 1, ny + 1, nz + 1), spacing=tuple(h), origin=tuple(window[0])
+            )
+            grid.cell_data["grain"] = shuffled.ravel(order="C")
+            slices = grid.slice_orthogonal(
+                x=window[0][0] + 0.3 * (window[1][0] - window[0][0]),
+                y=window[0][1] + 0.3 * (window[1][1] - window[0][1]),
+                z=window[0][2] + 0.5 * (window[1][2] - window[0][2]),
+            )
+            p = pv.Plotter(off_screen=True, window_size=size)
+            p.add_mesh(
+                slices,
+                scalars="grain",
+                cmap="tab20",
+                clim=(0.5, 998),
+                show_scalar_bar=False,
+                below_color="black",
+            )
+            p.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
+            p.camera_position = "iso"
+            p.screenshot(str(tmp))
+            p.close()
+        else:
+            _matplotlib_slices(shuffled, tmp)
+    return backend
 
 
 def _pick_backend(backend):
@@ -197,8 +266,16 @@ def _matplotlib_spheres(centers, radii, scalars, window, path, label):
     ax = fig.add_subplot(projection="3d")
     # marker area ~ radius^2 scaled to the axes: a picture, not a measurement
     s = (radii / (window[1] - window[0]).max() * 900) ** 2
-    sc = ax.scatter(centers[:, 0], centers[:, 1], centers[:, 2], s=s, c=scalars, cmap="viridis",
-                    depthshade=True, edgecolors="none")
+    sc = ax.scatter(
+        centers[:, 0],
+        centers[:, 1],
+        centers[:, 2],
+        s=s,
+        c=scalars,
+        cmap="viridis",
+        depthshade=True,
+        edgecolors="none",
+    )
     fig.colorbar(sc, ax=ax, shrink=0.6, label=label)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
@@ -211,10 +288,20 @@ def _matplotlib_slices(solid, path):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.6))
-    for ax, (name, sl) in zip(axes, (("z", solid[solid.shape[0] // 2]),
-                                     ("y", solid[:, solid.shape[1] // 2]),
-                                     ("x", solid[:, :, solid.shape[2] // 2]))):
-        ax.imshow(sl, cmap="gray", origin="lower", interpolation="nearest")
+    for ax, (name, sl) in zip(
+        axes,
+        (
+            ("z", solid[solid.shape[0] // 2]),
+            ("y", solid[:, solid.shape[1] // 2]),
+            ("x", solid[:, :, solid.shape[2] // 2]),
+        ),
+    ):
+        ax.imshow(
+            sl,
+            cmap="gray" if sl.dtype == bool else "tab20",
+            origin="lower",
+            interpolation="nearest",
+        )
         ax.set_title(f"mid-{name} section")
         ax.set_axis_off()
     fig.savefig(path, dpi=110, bbox_inches="tight")
