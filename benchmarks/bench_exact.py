@@ -170,6 +170,7 @@ def main(quick: bool = False) -> list[dict]:
 
 def _plot(curves, quick):
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -181,6 +182,7 @@ def _plot(curves, quick):
             ax.loglog(p[:, 0], p[:, 2 + k], "o-", color=col, label=f"MC |error| {f}")
             ax.loglog(p[:, 0], p[:, 5 + k], ":", color=col, label=f"MC reported error {f}")
         ax.axvline(t_ex, color="k", ls="--", label=f"exact ({t_ex:.2f} s, error ~1e-15)")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("wall time [s] (2 shared cores, loaded)")
         ax.set_title(f"{state}")
         ax.grid(True, which="both", alpha=0.3)

@@ -322,6 +322,8 @@ def test_slab_and_whole_and_outside():
         (1.0, 0.4, 0.5),
         (1.0, 0.4, 0.6),
         (0.7, 1.3, 0.65),
+        (0.4, 1.0, 0.3),
+        (0.8, 0.8, 0.0),
     ],
 )
 def test_two_spheres(r1, r2, d):

@@ -173,7 +173,14 @@ def exact_measures(compact: Compact, window=None, *, progress: bool = False) -> 
     * volume by the divergence theorem: V_i = (R A_sphere + sum_k h_k A_k) / 3.
 
     V_V^S = sum V_i / |W|, S_V^SV = sum A_sphere,i / |W|, and S_V^SS = sum over contacts of
-    the radical face piece of i (equal to that of j) / |W|.
+    the radical face piece (computed from both sides, which agree, and averaged) / |W|.
+
+    Conventions for measure-zero ties: a sphere inside another (D <= |R_i - R_j|) owns nothing
+    and does not cut its container (equal concentric spheres: the lower index owns the ball, as
+    in :func:`voxsinter.geometry.pair_geometry`); tangent spheres do not cut each other; of two
+    coincident planes only one counts, window faces first, so a grain boundary lying exactly in
+    a window face is not counted. Only spheres meeting the window are visited, each with only
+    its overlapping neighbours' planes: the cost is linear in the number of contacts.
 
     Examples
     --------
