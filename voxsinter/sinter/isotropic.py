@@ -242,7 +242,7 @@ def own_volumes(centers, radii, *, contacts: Contacts | None = None) -> np.ndarr
     Examples
     --------
     >>> v = own_volumes([[0, 0, 0], [1.5, 0, 0]], [1.0, 1.0])
-    >>> bool(np.isclose(v.sum(), 2 * 4 / 3 * np.pi - np.pi * 0.5**2 * (12 + 1.5) / 12))
+    >>> bool(np.isclose(v.sum(), 2 * 4 / 3 * np.pi - np.pi * 0.5**2 * (1.5 + 4) / 12))
     True
     """
     centers = as_float_array(centers, "centers", shape=(-1, 3))
@@ -301,7 +301,7 @@ def triple_overlaps(centers, radii, *, contacts: Contacts | None = None) -> np.n
     >>> c = [[0, 0, 0], [1.2, 0, 0], [0.6, 1.0, 0]]
     >>> triple_overlaps(c, [1.0, 1.0, 1.0]).tolist()
     [True, True, True]
-    >>> triple_overlaps(c, [0.7, 0.7, 0.7]).tolist()
+    >>> triple_overlaps(c, [0.65, 0.65, 0.65]).tolist()
     [False, False, False]
     """
     centers = as_float_array(centers, "centers", shape=(-1, 3))
@@ -352,11 +352,11 @@ def _exact_own(centers, radii):
     hi = np.max(centers + radii[:, None], axis=0)
     pad = 0.01 * float(np.max(hi - lo)) + 2.0 * float(radii.max())
     big = np.array([lo - pad, hi + pad])
-    vol, area, _ = exact_parts(Compact(centers, radii, box=big, rve=big))
-    return vol, area
+    vol, area, bnd = exact_parts(Compact(centers, radii, box=big, rve=big))
+    return vol, area, 2.0 * bnd
 
 
-def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=60):
+def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=100):
     """Radii R with own volumes V_i(centers, R) = v0 (Newton on the sparse Jacobian).
 
     ``exact``: the residual uses the exact own volumes (voxsinter.exact) and the Jacobian's
@@ -386,13 +386,19 @@ def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=
             ov = g.overlapping
             # dV_i/dR_i = A_free,i + sum_j pi a^2 R_i / D,  dV_i/dR_j = -pi a^2 R_j / D
             # (pairwise: A_free,i = 4 pi R_i^2 - sum_j 2 pi R_i h_ij)
-            pa2 = np.where(ov, g.contact_area, 0.0) / dist
+            disc = np.where(ov, g.contact_area, 0.0)
+            if exact:
+                vol, free, faces = _exact_own(centers, r)
+                # where three spheres meet, the faces are discs cut by other planes: scale the
+                # disc areas so that each particle's faces add up to its exact face area
+                discs = np.bincount(ci, disc, minlength=n) + np.bincount(cj, disc, minlength=n)
+                fac = np.where(discs > 0, np.minimum(faces / np.where(discs > 0, discs, 1), 1), 1)
+                disc = disc * np.sqrt(fac[ci] * fac[cj])
+            pa2 = disc / dist
             plane = np.bincount(ci, pa2 * r[ci], minlength=n) + np.bincount(
                 cj, pa2 * r[cj], minlength=n
             )
-            if exact:
-                vol, free = _exact_own(centers, r)
-            else:
+            if not exact:
                 caps = np.bincount(ci, g.cap_volume_i, minlength=n) + np.bincount(
                     cj, g.cap_volume_j, minlength=n
                 )
@@ -419,8 +425,14 @@ def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=
                 step /= lim
             r = r + step
         if not converged:
+            hint = (
+                ""
+                if exact
+                else ": the pairwise own-volume formula (triple='warn'/'raise') may "
+                "have no solution where three or more spheres overlap; use triple='exact'"
+            )
             raise RuntimeError(
-                f"mass-conserving radius solve did not converge in {max_iter} Newton steps"
+                f"mass-conserving radius solve did not converge in {max_iter} Newton steps{hint}"
             )
         if np.max(r - r_start) < 0.5 * skin:
             return r, cont
@@ -519,6 +531,8 @@ def sinter_isotropic(
         raise ValueError("scale applies to method='radius_growth'; use vv or shrinkage")
     if shrinkage is not None and method != "mass_conserving":
         raise ValueError("shrinkage applies to method='mass_conserving'; use vv or scale")
+    if vv is not None:
+        _check_vv_range(_targets(vv, "vv"))
     source = _resolve_vv_method(vv_method)
     if triple == "auto":
         triple = "exact" if _exact_parts_function() is not None else "warn"
@@ -527,6 +541,12 @@ def sinter_isotropic(
     if method == "radius_growth":
         return _radius_growth(compact, vv, scale, tol, source, progress)
     return _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress)
+
+
+def _check_vv_range(targets: np.ndarray) -> None:
+    for k, t in enumerate(targets):
+        if not 0.0 < t < 1.0:
+            raise ValueError(f"vv[{k}] = {t:g} is outside (green density, 1)")
 
 
 def _check_vv_targets(targets: np.ndarray, green: float) -> None:
@@ -627,7 +647,7 @@ def _radius_growth(compact, vv, scale, tol, source, progress):
             "scale": s,
             "target_vv": float(targets[k]) if vv is not None else None,
             "vv": float(reached[k]),
-            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{_LATTICE_M}",
+            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{lat.m}",
             "green_vv": float(green),
             "n_contacts": int(np.count_nonzero(sub.geometry.overlapping)),
         }
@@ -725,7 +745,7 @@ def _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress):
     v0 = _exact_own(x0, r0)[0] if exact else own_volumes(x0, r0)
     if np.any(v0 <= 0):
         raise ValueError("the green compact has a particle with no own volume (swallowed)")
-    lat = _Lattice(x0, compact.rve) if source == "lattice" else None
+    lat = _Lattice(x0, compact.rve, _LATTICE_M) if source == "lattice" else None
     cache: dict[float, tuple[np.ndarray, Contacts]] = {}
     last = {"r": r0.copy()}
 
@@ -785,7 +805,8 @@ def _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress):
                 e = a
             else:
                 lat_step = 0.0 if lat is None else 1.0 / lat.n_points
-                e = brentq(lambda s, t=t: f_vv(s) - t, a, b, xtol=1e-12, rtol=1e-10)
+                xtol = 1e-12 if lat is None else 1e-7
+                e = brentq(lambda s, t=t: f_vv(s) - t, a, b, xtol=xtol, rtol=1e-10)
                 if abs(f_vv(e) - t) > tol + lat_step:
                     raise RuntimeError(f"root find for vv[{k}] = {t:g} missed the tolerance")
             e_prev = e
@@ -813,7 +834,7 @@ def _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress):
             "shrinkage": float(e),
             "target_vv": t if vv is not None else None,
             "vv": float(reached),
-            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{_LATTICE_M}",
+            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{lat.m}",
             "green_vv": float(green),
             "n_contacts": int(np.count_nonzero(over)),
             "triple_overlaps": n_bad,
