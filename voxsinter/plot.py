@@ -311,3 +311,94 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
     kind = "smoothed peak" if path.smoothed else "peak"
     ax.set_title(title or f"{kind} path: " + " ".join(path.moves))
     return fig
+
+
+def plot_densification(curve_or_curves, *, ax=None, measure=None, labels=None, errorbars=True,
+                       title=None):
+    """Sbar_SS against V_V^S along one or more densification curves, with error bars.
+
+    Parameters
+    ----------
+    curve_or_curves : DensificationCurve, sequence of them, or dict {label: curve}
+        From `vs.densification_curve`.
+    ax : matplotlib Axes, optional
+    measure : str, optional
+        Measure source to draw ("spheres" or "voxels"). Default: every source of a single
+        curve; the first source of each curve when several are given.
+    labels : sequence of str, optional
+        One label per curve (default the dict keys, else "curve 1", "curve 2", ...).
+    errorbars : bool
+        Draw one-standard-error bars on both axes.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    Sbar_SS = S_V^SS / (S_V^SS + S_V^SV) (MODEL.md section 8); x is the measured V_V^S of the
+    same source.
+
+    Examples
+    --------
+    >>> from voxsinter.sinter.curve import DensificationCurve
+    >>> rows = [{"spheres_vv": 0.6 + 0.1 * k, "spheres_vv_err": 0.0, "spheres_sss": 0.1 * k,
+    ...          "spheres_sss_err": 0.0} for k in range(3)]
+    >>> c = DensificationCurve(rows=rows, columns=tuple(rows[0]), measures=("spheres",),
+    ...                        method="radius_growth")
+    >>> fig = plot_densification(c)
+    >>> fig.axes[0].get_xlabel()
+    'V_V^S'
+    """
+    from voxsinter.sinter.curve import DensificationCurve
+
+    if isinstance(curve_or_curves, DensificationCurve):
+        curves, names = [curve_or_curves], None
+    elif isinstance(curve_or_curves, dict):
+        curves, names = list(curve_or_curves.values()), [str(k) for k in curve_or_curves]
+    else:
+        curves, names = list(curve_or_curves), None
+    if not curves:
+        raise ValueError("curve_or_curves must hold at least one DensificationCurve")
+    for c in curves:
+        if not isinstance(c, DensificationCurve):
+            raise TypeError(
+                "curve_or_curves must be DensificationCurve objects (from "
+                f"vs.densification_curve), got {type(c).__name__}"
+            )
+    if labels is not None:
+        names = [str(s) for s in labels]
+        if len(names) != len(curves):
+            raise ValueError(
+                f"labels must have one entry per curve ({len(curves)}), got {len(names)}"
+            )
+    fig, ax = _figure_axes(ax)
+    single = len(curves) == 1
+    for k, c in enumerate(curves):
+        if measure is not None:
+            if measure not in c.measures:
+                raise ValueError(
+                    f"measure must be one of {c.measures} for curve {k}; got {measure!r}"
+                )
+            sources = [measure]
+        else:
+            sources = list(c.measures) if single else list(c.measures[:1])
+        for src in sources:
+            x, y = c.column(f"{src}_vv"), c.column(f"{src}_sss")
+            name = names[k] if names is not None else (None if single else f"curve {k + 1}")
+            label = src if name is None else (name if len(sources) == 1 else f"{name} ({src})")
+            if errorbars:
+                ax.errorbar(x, y, xerr=c.column(f"{src}_vv_err"), yerr=c.column(f"{src}_sss_err"),
+                            marker="o", ms=3.5, lw=1.2, capsize=2, label=label)
+            else:
+                ax.plot(x, y, marker="o", ms=3.5, lw=1.2, label=label)
+    ax.set_xlabel("V_V^S")
+    ax.set_ylabel("Sbar_SS")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "grain-boundary fraction along densification")
+    return fig
+
+
+__all__.append("plot_densification")
