@@ -140,10 +140,23 @@ def test_chord_kernel_vs_brute(setup_pts):
 def test_surface_kernel_vs_brute(setup_pts):
     comp, win, u = setup_pts
     s = _Setup(comp, win)
-    got = K.count_surface(u, s.sphere_cdf, s.sphere_which, s.centers, s.radii, s.indptr, s.nbr,
-                          s.lo, s.hi)
+    got = K.count_surface(u, s.sphere_cdf, s.sphere_guide, s.sphere_which, s.centers, s.radii,
+                          s.indptr, s.nbr, s.lo, s.hi)
     want = brute_surface(u, s.centers, s.radii, s.lo, s.hi)
     assert got == want and 0 < got < len(u)
+
+
+def test_guide_table_pick_is_the_inverse_cdf():
+    rng = np.random.default_rng(5)
+    w = rng.random(50) ** 4  # very unequal weights
+    w[[3, 17]] = 0.0  # zero-weight entries are never picked
+    cdf = np.cumsum(w)
+    guide = K.build_guide(cdf)
+    u = np.concatenate([rng.random(20000), [0.0, 1.0 - 1e-16], cdf[:-1] / cdf[-1]])
+    picked = np.array([K._pick(cdf, guide, x) for x in u])
+    want = np.minimum(np.searchsorted(cdf, u * cdf[-1], side="right"), len(cdf) - 1)
+    np.testing.assert_array_equal(picked, want)
+    assert not np.isin([3, 17], picked[:20000]).any()
 
 
 def test_disc_kernel_vs_brute(setup_pts):
@@ -151,8 +164,8 @@ def test_disc_kernel_vs_brute(setup_pts):
     s = _Setup(comp, win)
     i, j, c, a, t1, t2 = s.disc
     assert len(a) > 10
-    got = K.count_discs(u, s.disc_cdf, i, j, c, a, t1, t2, s.centers, s.radii, s.indptr, s.nbr,
-                        s.lo, s.hi)
+    got = K.count_discs(u, s.disc_cdf, s.disc_guide, i, j, c, a, t1, t2, s.centers, s.radii,
+                        s.indptr, s.nbr, s.lo, s.hi)
     assert got == brute_discs(u, s) and 0 < got < len(u)
     # the discs are every overlapping pair of spheres meeting the window whose disc may meet it
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", t1, t2)), 0, atol=1e-12)
@@ -364,8 +377,9 @@ def test_exact_dispatch(monkeypatch):
 @pytest.mark.slow
 @pytest.mark.parametrize("method", ["mc", "qmc"])
 def test_simple_cubic_tight(method):
-    # 10^7 points: errors ~1e-4 relative; still within 4 standard errors
+    # 10^7 points: relative errors ~1e-3 (mc; the balanced level sqrt(sum (1-p)/p / N) with
+    # p = 0.27 and 1/8 at R = 0.4) or better (qmc); still within 4 standard errors
     for radius in (0.4, 0.6, SC_MAX_RADIUS):
         m = sphere_measures(simple_cubic(radius), method=method, n_points=10**7, rng=99)
         agree(m, simple_cubic_measures(radius))
-        assert m.vv_err / m.vv < 5e-4
+        assert m.vv_err / m.vv < 1.5e-3

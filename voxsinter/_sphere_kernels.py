@@ -75,10 +75,30 @@ def count_volume(u, lo, size, cell, shape, start, items, centers, radii):
 
 
 @njit(cache=True)
-def _pick(cdf, w):
-    """Index k with cdf[k-1] <= w * cdf[-1] < cdf[k] (cdf: cumulative weights, last = total)."""
-    k = np.searchsorted(cdf, w * cdf[-1], side="right")
-    return min(k, len(cdf) - 1)
+def build_guide(cdf):
+    """Guide table for :func:`_pick`: guide[g] = first k with cdf[k] > g / G * total, G = len."""
+    n = len(cdf)
+    guide = np.empty(n, np.int64)
+    k = 0
+    for g in range(n):
+        x = g / n * cdf[-1]
+        while k < n - 1 and cdf[k] <= x:
+            k += 1
+        guide[g] = k
+    return guide
+
+
+@njit(cache=True)
+def _pick(cdf, guide, w):
+    """Index k with cdf[k-1] <= w * cdf[-1] < cdf[k] (cdf: cumulative weights, last = total):
+    the inverse CDF, as np.searchsorted(cdf, w * total, "right") but O(1) on average by
+    starting from the guide table."""
+    n = len(cdf)
+    x = w * cdf[-1]
+    k = guide[min(int(w * n), n - 1)]
+    while k < n - 1 and cdf[k] <= x:
+        k += 1
+    return k
 
 
 @njit(cache=True)
@@ -87,17 +107,18 @@ def _inside(px, py, pz, lo, hi):
 
 
 @njit(cache=True)
-def count_surface(u, cdf, which, centers, radii, indptr, nbr, lo, hi):
+def count_surface(u, cdf, guide, which, centers, radii, indptr, nbr, lo, hi):
     """Surface points kept: inside the window and claimed by no neighbour.
 
-    ``u[:, 0]`` picks sphere ``which[k]`` with probability proportional to its area (``cdf``),
+    ``u[:, 0]`` picks sphere ``which[k]`` with probability proportional to its area (``cdf``,
+    ``guide`` from :func:`build_guide`),
     ``u[:, 1:]`` place the point uniformly on it (z = 1 - 2 u1, phi = 2 pi u2). A neighbour j
     claims a point p of sphere i when pow_j(p) < pow_i(p) (p inside j). Identical spheres must
     have been merged by the caller (they would tie).
     """
     kept = 0
     for m in range(u.shape[0]):
-        i = which[_pick(cdf, u[m, 0])]
+        i = which[_pick(cdf, guide, u[m, 0])]
         z = 1.0 - 2.0 * u[m, 1]
         rho = np.sqrt(max(0.0, 1.0 - z * z))
         phi = _TWO_PI * u[m, 2]
@@ -127,7 +148,8 @@ def count_surface(u, cdf, which, centers, radii, indptr, nbr, lo, hi):
 
 
 @njit(cache=True)
-def count_discs(u, cdf, pi_, pj, disc_c, disc_a, t1, t2, centers, radii, indptr, nbr, lo, hi):
+def count_discs(u, cdf, guide, pi_, pj, disc_c, disc_a, t1, t2, centers, radii, indptr, nbr, lo,
+                hi):
     """Contact-disc points kept: inside the window and claimed by no third sphere.
 
     ``u[:, 0]`` picks disc k (pair ``pi_[k], pj[k]``) with probability proportional to its area,
@@ -137,7 +159,7 @@ def count_discs(u, cdf, pi_, pj, disc_c, disc_a, t1, t2, centers, radii, indptr,
     """
     kept = 0
     for m in range(u.shape[0]):
-        d = _pick(cdf, u[m, 0])
+        d = _pick(cdf, guide, u[m, 0])
         i = pi_[d]
         j = pj[d]
         rr = disc_a[d] * np.sqrt(u[m, 1])

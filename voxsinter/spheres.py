@@ -182,32 +182,9 @@ def sphere_measures(
         for e, name in enumerate(names):
             if not active[e] or alloc[e] == 0:
                 continue
-            scale = setup.scale(name)
-            if method == "mc":
-                n = max(int(alloc[e]), 1)
-                s1 = s2 = 0.0
-                for lo in range(0, n, _CHUNK):
-                    size = min(_CHUNK, n - lo)
-                    a, b = setup.sample(name, gen.random((size, 3)))
-                    s1 += a
-                    s2 += b
-                    bar.update(size)
-                mean = s1 / n
-                # binomial when every sample is 0 or 1 (s2 == s1): p (1 - p) / N
-                var = max(s2 / n - mean * mean, 0.0)
-                values[name] = scale * mean
-                errors[name] = scale * math.sqrt(var / n)
-                used += n
-            else:
-                per = max(int(alloc[e]) // n_scrambles, 64)
-                per = 1 << (per.bit_length() - 1)  # Sobol balance needs 2^k points
-                seeds = gen.integers(0, 2**63, size=n_scrambles)
-                est = np.empty(n_scrambles)
-                for s, seed in enumerate(seeds):
-                    est[s] = scale * _sobol_fraction(setup, name, per, int(seed), bar)
-                values[name] = float(est.mean())
-                errors[name] = float(est.std(ddof=1) / math.sqrt(n_scrambles))
-                used += per * n_scrambles
+            values[name], errors[name], n = _estimate(setup, name, method, int(alloc[e]), gen,
+                                                      n_scrambles, bar)
+            used += n
     return Measures(
         vv=float(values["vv"]),
         sv_ss=float(values["sv_ss"]),
@@ -218,6 +195,31 @@ def sphere_measures(
         method=method,
         n_points=int(used),
     )
+
+
+def _estimate(setup, name, method, n, gen, n_scrambles, bar) -> tuple[float, float, int]:
+    """(estimate, standard error, points used) of one quantity from about n points."""
+    scale = setup.scale(name)
+    if method == "mc":
+        n = max(n, 1)
+        s1 = s2 = 0.0
+        for lo in range(0, n, _CHUNK):
+            size = min(_CHUNK, n - lo)
+            a, b = setup.sample(name, gen.random((size, 3)))
+            s1 += a
+            s2 += b
+            bar.update(size)
+        mean = s1 / n
+        # binomial when every sample is 0 or 1 (s2 == s1): p (1 - p) / N
+        var = max(s2 / n - mean * mean, 0.0)
+        return scale * mean, scale * math.sqrt(var / n), n
+    per = max(n // n_scrambles, 64)
+    per = 1 << (per.bit_length() - 1)  # Sobol balance needs 2^k points
+    seeds = gen.integers(0, 2**63, size=n_scrambles)
+    est = np.empty(n_scrambles)
+    for s, seed in enumerate(seeds):
+        est[s] = scale * _sobol_fraction(setup, name, per, int(seed), bar)
+    return float(est.mean()), float(est.std(ddof=1) / math.sqrt(n_scrambles)), per * n_scrambles
 
 
 def _sobol_fraction(setup, name, n, seed, bar) -> float:
@@ -266,7 +268,8 @@ class _Setup:
         cell = max(cell, float(self.size.max()) / 1024.0)
         self.cell = cell
         if lines:
-            cell = max(float(radii.mean()), math.sqrt(float(np.prod(self.size[:2])) / _MAX_CELLS))
+            cell = max(0.5 * float(radii.mean()),
+                       math.sqrt(float(np.prod(self.size[:2])) / _MAX_CELLS))
             cell = max(cell, float(self.size[:2].max()) / 4096.0)
             self.cell = cell
             self.grid = _k.build_columns(self.centers, self.radii, self.lo, self.hi, cell)
@@ -278,6 +281,7 @@ class _Setup:
         area = 4.0 * np.pi * self.radii**2
         self.sphere_area = float(area.sum())
         self.sphere_cdf = np.cumsum(area)
+        self.sphere_guide = _k.build_guide(self.sphere_cdf)
         self.sphere_which = np.arange(len(radii), dtype=np.int64)
         # discs of properly overlapping pairs whose bounding ball meets the window
         g = con.geometry
@@ -295,6 +299,7 @@ class _Setup:
         disc_area = np.pi * a * a
         self.disc_area = float(disc_area.sum())
         self.disc_cdf = np.cumsum(disc_area)
+        self.disc_guide = _k.build_guide(self.disc_cdf) if len(a) else np.zeros(0, np.int64)
 
     def has(self, name: str) -> bool:
         if name == "sv_ss":
@@ -321,11 +326,13 @@ class _Setup:
             k = _k.count_volume(u, self.lo, self.size, self.cell, shape, start, items,
                                 self.centers, self.radii)
         elif name == "sv_sv":
-            k = _k.count_surface(u, self.sphere_cdf, self.sphere_which, self.centers,
+            k = _k.count_surface(u, self.sphere_cdf, self.sphere_guide, self.sphere_which,
+                                 self.centers,
                                  self.radii, self.indptr, self.nbr, self.lo, self.hi)
         else:
             i, j, c, a, t1, t2 = self.disc
-            k = _k.count_discs(u, self.disc_cdf, i, j, c, a, t1, t2, self.centers, self.radii,
+            k = _k.count_discs(u, self.disc_cdf, self.disc_guide, i, j, c, a, t1, t2,
+                               self.centers, self.radii,
                                self.indptr, self.nbr, self.lo, self.hi)
         return float(k), float(k)
 
