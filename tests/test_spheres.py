@@ -359,7 +359,7 @@ def test_exact_dispatch(monkeypatch):
     comp = random_compact(0)
     calls = []
 
-    def fake(compact, window):
+    def fake(compact, window, *, progress=False):
         calls.append((compact, np.asarray(window)))
         return Measures(1.0, 2.0, 3.0, method="exact")
 
@@ -372,6 +372,18 @@ def test_exact_dispatch(monkeypatch):
     monkeypatch.setitem(sys.modules, "voxsinter.exact", None)  # import now fails
     with pytest.raises(ValueError, match="exact"):
         sphere_measures(comp, method="exact")
+
+
+@pytest.mark.parametrize("method", ["mc", "qmc"])
+def test_against_exact_module(method):
+    # two independent implementations: sampling here, planes and caps in voxsinter.exact
+    exact_mod = pytest.importorskip("voxsinter.exact")
+    comp = random_compact(21, n=50)
+    win = ((0.15, 0.2, 0.1), (1.05, 0.95, 1.1))
+    exact = exact_mod.exact_measures(comp, win)
+    m = sphere_measures(comp, window=win, method=method, n_points=300_000, rng=13)
+    assert m.sv_ss > 0
+    agree(m, exact)
 
 
 @pytest.mark.slow

@@ -95,7 +95,7 @@ def sphere_measures(
     Points are picked on a sphere (disc) with probability proportional to its area, so the
     surface budget is spread by area. Errors: ``mc`` binomial, scale * sqrt(p (1 - p) / N);
     ``qmc`` the standard error of the mean of ``n_scrambles`` independently scrambled Sobol runs
-    (each 2^k points).
+    (each 2^k points, at least 64, rounded down from the estimator's share of the budget).
 
     Budget split: a pilot of 3 * m pseudo-random points (m = clip(n_points // 48, 256, 16384),
     discarded afterwards) estimates each kept fraction p; the rest goes to the estimators in
@@ -141,7 +141,7 @@ def sphere_measures(
             raise ValueError(
                 f"method='exact' is unavailable: voxsinter.exact cannot be imported ({exc})"
             ) from None
-        return exact_measures(compact, w)
+        return exact_measures(compact, w, progress=bool(progress))
     n_points = as_int(n_points, "n_points", min_value=1000)
     n_scrambles = as_int(n_scrambles, "n_scrambles", min_value=2)
     volume = choice(volume, "volume", ("auto", "points", "lines"))
