@@ -336,6 +336,8 @@ def test_info_survives_save_load(tmp_path, p2000):
         (dict(max_rejections=0), "max_rejections"),
         (dict(box=-1.0), "box"),
         (dict(box=float("nan")), "box"),
+        (dict(fill=0.0), "fill"),
+        (dict(n=400, fill=0.3, penalty=0.3), "fill"),  # far too small: still short after 4 repacks
         (dict(box=((0, 0), (1, 1), (2, 2))), "box"),
         (dict(box=((0, 0, 0), (1, 1, -1))), "box"),
         (dict(n=1), "box"),  # one particle sized to fill the box is wider than the box
@@ -445,3 +447,26 @@ def test_stats_edge_cases():
     assert s.density == 0.0 and s.n == 0 and s.mean_overlap == 0.0
     with pytest.raises(TypeError, match="compact"):
         vs.packing_stats("not a compact")
+
+
+def test_underfilled_heap_is_repacked_with_larger_radii():
+    # sized for only 0.45 of the box: below what deposition reaches, so the heap stops short
+    c = vs.pack(400, penalty=0.3, fill=0.45, rng=12)
+    assert len(c.info["refills"]) >= 1
+    assert c.info["heap_full"]
+    assert c.info["fill"] > 0.45
+    assert np.max(c.centers[:, 2] + c.radii) > c.box[1, 2] - 2 * c.radii.max()
+
+
+def test_missed_calibration_is_corrected_on_the_real_packing(monkeypatch):
+    good = packing._calibrate
+
+    def off_by_three(*args, **kwargs):
+        return 3.0 * good(*args, **kwargs)  # a pilot that badly misjudged C
+
+    monkeypatch.setattr(packing, "_calibrate", off_by_three)
+    c = vs.pack(800, cv=0.24, mean_overlap=0.02, rng=13)
+    assert 1 <= len(c.info["corrections"]) <= 2
+    assert c.info["corrections"][0]["mean_overlap"] < 0.02 * 0.9  # the stiff C under-overlapped
+    mo = brute_mean_overlap(np.asarray(c.centers), np.asarray(c.radii))
+    assert abs(mo / 0.02 - 1) < 0.2, mo

@@ -20,7 +20,7 @@ from voxsinter._validate import as_float, as_int, as_rng, as_window
 from voxsinter.compact import Compact
 from voxsinter.sizes import lognormal_radii
 
-__all__ = ["PackingStats", "mean_overlap", "pack", "packing_stats"]
+__all__ = ["PackingStats", "pack", "packing_stats"]
 
 #: Default sum of ball volumes / box volume the drawn radii are sized for. Sequential deposition
 #: reaches about 0.55-0.62 (more with more overlap), so 0.68 makes the heap reach the lid with a
@@ -33,6 +33,9 @@ _CHUNK = 2000
 _PILOT_N = 1500
 _CALIBRATION_TOL = 0.05
 _CALIBRATION_ITER = 10
+# Repacks of the real packing with C corrected when it misses mean_overlap by more than 10%.
+_MAX_CORRECTIONS = 2
+_CORRECTION_TOL = 0.10
 # Repacks with radii grown by _GROW when the heap does not reach the lid everywhere.
 _MAX_REFILLS = 4
 _GROW = 1.04
@@ -72,13 +75,13 @@ class PackingStats:
     n: int
 
 
-def mean_overlap(compact: Compact) -> float:
+def _mean_overlap(compact: Compact) -> float:
     """Mean over overlapping pairs of (R_i + R_j - CDIST) / min(R_i, R_j); 0 with no overlap.
 
     Examples
     --------
     >>> c = Compact([[0.5, 0.6, 0.6], [0.69, 0.6, 0.6]], [0.1, 0.1])
-    >>> round(mean_overlap(c), 12)
+    >>> round(_mean_overlap(c), 12)
     0.1
     """
     from scipy.spatial import cKDTree
@@ -237,13 +240,16 @@ def pack(
     the lid and the RVE lies in packed material. If no particle had to be skipped, or some 3 x 3
     block of cell-grid columns (cells are 2 R_max wide) has no sphere whose top comes within
     2 R_max of the lid, the packing is redone with radii 4% larger (up to 4 times; then a
-    RuntimeError), C growing with the radii; the repacks are listed in ``info["refills"]``.
+    ValueError naming fill), C growing with the radii; the repacks are listed in
+    ``info["refills"]``.
 
     Calibration (``mean_overlap=``): the mean overlap scales like C^(-1/(P-1)). Pilot packings of
     min(n, 1500) particles in a box shrunk to hold them at the same radii (so the geometry per
     particle is the same) are run with secant steps on log C, starting from the force balance
     C = R_median / (2 P o^(P-1)), until the pilot is within 5% of the target; the real packing then
-    uses that C. Its achieved value is ``info["mean_overlap"]``.
+    uses that C. Should the real packing still miss by more than 10%, C is corrected by the force
+    balance's slope, C <- C (achieved / target)^(P-1), and the packing redone (at most twice,
+    listed in ``info["corrections"]``). The achieved value is ``info["mean_overlap"]``.
 
     Examples
     --------
@@ -298,25 +304,35 @@ def pack(
         penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
     t_dep = time.perf_counter()
 
-    refills = []
-    for attempt in range(_MAX_REFILLS + 1):
-        centers, placed, full, _ = _deposit(radii, box, penalty=penalty, seed=int(seeds[0]),
-                                            progress=progress, **knobs)
-        if full:
+    refills, corrections = [], []
+    while True:
+        for attempt in range(_MAX_REFILLS + 1):
+            centers, placed, full, _ = _deposit(radii, box, penalty=penalty, seed=int(seeds[0]),
+                                                progress=progress, **knobs)
+            if full:
+                break
+            refills.append({"fill": fill, "penalty": penalty, "n_placed": int(placed.sum())})
+            if attempt == _MAX_REFILLS:
+                raise ValueError(
+                    f"fill is too small: the heap did not reach the lid of the box after "
+                    f"{_MAX_REFILLS} repacks with larger radii (last fill {fill:.3g}); pass a "
+                    "larger fill="
+                )
+            radii = radii * _GROW
+            fill *= _GROW**3
+            penalty *= _GROW  # C scales with the radius for the same overlap (force balance)
+            if 2.0 * radii.max() > size.min():
+                raise ValueError(
+                    "box is smaller than the largest particle after growing the radii"
+                )
+        achieved = _mean_overlap_arrays(centers[placed], radii[placed])
+        if (mean_overlap is None or len(corrections) == _MAX_CORRECTIONS
+                or abs(achieved / mean_overlap - 1.0) <= _CORRECTION_TOL or not achieved > 0):
             break
-        refills.append({"fill": fill, "penalty": penalty, "n_placed": int(placed.sum())})
-        if attempt == _MAX_REFILLS:
-            raise RuntimeError(
-                f"the heap did not reach the lid of the box after {_MAX_REFILLS} repacks with "
-                f"larger radii (last fill {fill:.3g}); pass a larger fill="
-            )
-        radii = radii * _GROW
-        fill *= _GROW**3
-        penalty *= _GROW  # C scales with the radius for the same overlap (force balance)
-        if 2.0 * radii.max() > size.min():
-            raise ValueError("box is smaller than the largest particle after growing the radii")
+        # the pilot's C missed on the real packing: one force-balance step on log C, repack
+        corrections.append({"penalty": penalty, "mean_overlap": achieved})
+        penalty *= (achieved / mean_overlap) ** max(exponent - 1.0, 0.25)
     compact = Compact(centers[placed], radii[placed], box=box)
-    achieved = _mean_overlap_arrays(compact.centers, compact.radii)
     compact.info.update(
         method="sequential deposition, potential-function Monte Carlo (MODEL.md 2)",
         n_requested=n,
@@ -327,6 +343,7 @@ def pack(
         fill=fill,
         heap_full=full,
         refills=refills,
+        corrections=corrections,
         penalty=float(penalty),
         mean_overlap_target=mean_overlap,
         mean_overlap=achieved,
@@ -340,7 +357,9 @@ def pack(
 
 
 def _mean_overlap_arrays(centers, radii) -> float:
-    return mean_overlap(Compact(centers, radii, box=_bounding(centers, radii)))
+    if len(radii) < 2:
+        return 0.0
+    return _mean_overlap(Compact(centers, radii, box=_bounding(centers, radii)))
 
 
 def _bounding(centers, radii):
@@ -468,7 +487,7 @@ def packing_stats(compact: Compact) -> PackingStats:
     if not isinstance(compact, Compact):
         raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
     density, err, method = _density(compact)
-    mo = mean_overlap(compact)
+    mo = _mean_overlap(compact)
     x, r = compact.centers, compact.radii
     rve = compact.rve
     in_rve = np.all((x >= rve[0]) & (x < rve[1]), axis=1) if compact.n else np.zeros(0, bool)
