@@ -34,7 +34,7 @@ def simple_cubic(radius: float) -> Compact:
     )
     corners = np.array(list(itertools.product((0.0, 1.0), repeat=3)))
     # the box must hold the largest particle: use the smallest cube about the unit cell that does
-    pad = max(0.0, radius - 0.5)
+    pad = max(0.0, radius - 0.5) * (1.0 + 1e-12)  # margin: 2R must not exceed the side by rounding
     box = np.array([[-pad] * 3, [1.0 + pad] * 3])
     return Compact(corners, np.full(8, radius), box=box, rve=((0, 0, 0), (1, 1, 1)))
 
