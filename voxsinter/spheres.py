@@ -112,6 +112,10 @@ def sphere_measures(
     is the sample standard deviation of L over sqrt(N) and its relative variance per sample,
     var(L) / mean(L)^2, replaces (1 - p) / p in the budget split.
 
+    A zero error is reported when every sample agrees: an isolated pair keeps every disc point
+    (S_V^SS is then exact), and dyadic Sobol strata can make all scrambles agree (the octants
+    of the simple cubic cell's surfaces for R <= 1/2).
+
     Degenerate input: spheres that do not meet the window are skipped; identical spheres (same
     centre and radius) are merged, since they are the same solid; a sphere inside another has
     no contact disc and its surface is dropped point by point (it lies inside the other); a
