@@ -135,3 +135,12 @@ def test_bad_input():
         vs.voxelize(c, 4, window=((0, 0, 0), (0, 1, 1)))
     with pytest.raises(ValueError, match=r"shape asks for .* TiB"):
         vs.voxelize(c, 100_000)
+
+
+def test_progress_gives_same_image(capsys):
+    rng = np.random.default_rng(5)
+    c = random_compact(rng, n=50)
+    for kw in ({}, {"labels": True}, {"supersample": 2}):
+        a = vs.voxelize(c, (37, 20, 22), **kw)
+        b = vs.voxelize(c, (37, 20, 22), progress=True, **kw)
+        np.testing.assert_array_equal(a, b)

@@ -58,10 +58,11 @@ def _row_range(c, half, lo, h, n):
 
 
 @njit(cache=True, parallel=True)
-def solid_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, out):
-    """Fill bool ``out`` (nz, ny, nx): True where a voxel centre is strictly inside a sphere."""
-    nz, ny, nx = shape[0], shape[1], shape[2]
-    for k in prange(nz):
+def solid_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, k_start, k_stop, out):
+    """Fill planes k_start <= k < k_stop of bool ``out`` (nz, ny, nx): True where a voxel centre
+    is strictly inside a sphere."""
+    ny, nx = shape[1], shape[2]
+    for k in prange(k_start, k_stop):
         pz = lo[2] + (k + 0.5) * h[2]
         for q in range(indptr[k], indptr[k + 1]):
             s = sphere[q]
@@ -90,12 +91,13 @@ def solid_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, out):
 
 
 @njit(cache=True, parallel=True)
-def label_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, label_of, out):
+def label_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, label_of, k_start, k_stop, out):
     """Fill int32 ``out`` (zeroed) with ``label_of[s]`` of the containing sphere s of least power
     distance |p - x|^2 - R^2; ties go to the lower index (spheres visited in index order, strict <).
+    Only planes k_start <= k < k_stop are filled.
     """
-    nz, ny, nx = shape[0], shape[1], shape[2]
-    for k in prange(nz):
+    ny, nx = shape[1], shape[2]
+    for k in prange(k_start, k_stop):
         pz = lo[2] + (k + 0.5) * h[2]
         best = np.zeros((ny, nx), np.float64)
         for q in range(indptr[k], indptr[k + 1]):
@@ -127,19 +129,20 @@ def label_kernel(cx, cy, cz, r, lo, h, shape, indptr, sphere, label_of, out):
 
 
 @njit(cache=True, parallel=True)
-def fraction_kernel(cx, cy, cz, r, lo, h, shape, ss, indptr, sphere, out):
+def fraction_kernel(cx, cy, cz, r, lo, h, shape, ss, indptr, sphere, k_start, k_stop, out):
     """Partial volume: ``out[k, j, i]`` = fraction of the ss^3 sub-points of voxel (k, j, i)
     inside any sphere. Sub-point (a, b, c) of voxel (k, j, i) sits at
     lo + ((i*ss + c + 0.5) h/ss, (j*ss + b + 0.5) h/ss, (k*ss + a + 0.5) h/ss); ``indptr`` and
-    ``sphere`` are the plane lists of the fine grid (nz*ss planes)."""
-    nz, ny, nx = shape[0], shape[1], shape[2]
+    ``sphere`` are the plane lists of the fine grid (nz*ss planes). Only planes
+    k_start <= k < k_stop are filled."""
+    ny, nx = shape[1], shape[2]
     fy = ny * ss
     fx = nx * ss
     hx = h[0] / ss
     hy = h[1] / ss
     hz = h[2] / ss
     inv = 1.0 / (ss * ss * ss)
-    for k in prange(nz):
+    for k in prange(k_start, k_stop):
         fine = np.zeros((fy, fx), np.bool_)
         acc = np.zeros((ny, nx), np.int64)
         for a in range(ss):

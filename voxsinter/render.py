@@ -6,6 +6,7 @@ import numbers
 
 import numpy as np
 
+from voxsinter._progress import progress_bar
 from voxsinter._validate import as_int, as_window, check_memory
 from voxsinter.compact import Compact
 
@@ -74,7 +75,7 @@ def voxelize(
         k >= 1. With k > 1 return a float32 partial-volume image: the fraction of k^3 evenly
         spaced sub-points of each voxel that lie inside a sphere (``labels`` must be False).
     progress : bool
-        Accepted for a uniform interface; the kernel runs in one threaded call (no bar).
+        Show a progress bar over z-planes (the planes are then rendered in slabs of 16).
 
     Returns
     -------
@@ -135,15 +136,35 @@ def voxelize(
     if ss > 1:
         indptr, sph = K.plane_lists(cz, radii, lo[2], h[2] / ss, shp[0] * ss)
         out = np.empty(shp, np.float32)
-        K.fraction_kernel(cx, cy, cz, radii, lo, h, shape_arr, ss, indptr, sph, out)
+
+        def run(k0, k1):
+            K.fraction_kernel(cx, cy, cz, radii, lo, h, shape_arr, ss, indptr, sph, k0, k1, out)
+
+    else:
+        indptr, sph = K.plane_lists(cz, radii, lo[2], h[2], shp[0])
+        if labels:
+            out = np.zeros(shp, np.int32)
+            # label = 1 + the sphere's index in the compact (not in the visited subset)
+            label_of = (idx + 1).astype(np.int32)
+
+            def run(k0, k1):
+                K.label_kernel(
+                    cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, label_of, k0, k1, out
+                )
+
+        else:
+            out = np.zeros(shp, np.bool_)
+
+            def run(k0, k1):
+                K.solid_kernel(cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, k0, k1, out)
+
+    if not progress:
+        run(0, shp[0])
         return out
-    indptr, sph = K.plane_lists(cz, radii, lo[2], h[2], shp[0])
-    if labels:
-        out = np.zeros(shp, np.int32)
-        # label = 1 + the sphere's index in the compact (not in the visited subset)
-        label_of = (idx + 1).astype(np.int32)
-        K.label_kernel(cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, label_of, out)
-        return out
-    out = np.zeros(shp, np.bool_)
-    K.solid_kernel(cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, out)
+    chunk = 16
+    with progress_bar(total=shp[0], desc="voxelize", enabled=True, unit="plane") as bar:
+        for k0 in range(0, shp[0], chunk):
+            k1 = min(k0 + chunk, shp[0])
+            run(k0, k1)
+            bar.update(k1 - k0)
     return out

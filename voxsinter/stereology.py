@@ -183,8 +183,8 @@ def _ratio_se(num, den) -> float:
     return math.sqrt(g / (g - 1) * np.sum((num - r * den) ** 2)) / den.sum()
 
 
-def _prepare(image, ndim):
-    arr = as_image(image, "image", ndim=ndim)
+def _prepare(image, ndim, name="image"):
+    arr = as_image(image, name, ndim=ndim)
     arr = np.asarray(arr)
     if arr.dtype == np.bool_:
         is_labels = False
@@ -193,7 +193,7 @@ def _prepare(image, ndim):
         is_labels = True
         if np.issubdtype(arr.dtype, np.signedinteger) and arr.min() < 0:
             raise ValueError(
-                f"image labels must be >= 0 (0 = void), got a minimum of {arr.min()}"
+                f"{name} labels must be >= 0 (0 = void), got a minimum of {arr.min()}"
             )
     return np.ascontiguousarray(arr), is_labels
 
@@ -332,7 +332,26 @@ def image_measures(
     distributions); the lines are random, so an anisotropic structure has no preferred
     quadrature error. S_V = 2 sum_d (m_d / m) N_d / L_d with m_d of the m lines snapped to
     direction d, N_d their transitions and L_d their total length; the standard error is the
-    spread of that estimate between 10 independent sets of lines.
+    spread of that estimate between 10 independent sets of lines. Its longer steps (up to 3
+    voxels for (2, 2, 1)) miss more pairs of boundaries closer than one step than the 13 unit
+    steps do, so on fine features it is biased lower than 13 directions (see below).
+
+    Known biases of voxel images of sphere packings (measured in tests/test_stereology.py
+    against exact sphere geometry; lengths in voxels):
+
+    - Isolated balls are fine: S_V^SV within 0.5% for radius 6 to 32 with 13 directions.
+    - Near-touching spheres: the gap between two spheres is thinner than a voxel over a disc of
+      radius ~ sqrt(R h) around each contact, where the voxel image closes it and both free
+      surfaces vanish. S_V^SV of a green compact (mean overlap 0.5%) is therefore biased low,
+      about linearly in h/R: -23%, -12%, -6% at R = 2.7, 5.3, 10.6 voxels (13 directions;
+      "iur" -35%, -19%, -10%).
+    - The same closed gaps join voxels of different labels with no void between them, which
+      counts as grain boundary: S_V^SS of a green compact is biased high by many times its tiny
+      true value (x32, x17, x9.6 at the same resolutions). S_V^SS of small necks is not
+      measurable on such images; use :func:`voxsinter.sphere_measures`.
+    - Axis-aligned grain boundaries (the simple cubic cell) carry the quadrature factor of the
+      direction set: 2 sum_d w_d |n . u_d| = 0.927 for 13 directions (-7%), about -0.5% for
+      "iur" at 256^3.
 
     Examples
     --------
@@ -483,7 +502,7 @@ def section_measures(section, /, *, spacing=None, directions=4) -> Measures:
     >>> m.vv, round(m.sv_sv, 6)                  # x-lines: P_L = 1/9 per pixel, weight 1/2
     (0.5, 0.111111)
     """
-    img, is_labels = _prepare(section, 2)
+    img, is_labels = _prepare(section, 2, "section")
     sp2 = as_spacing(spacing, 2)
     if isinstance(directions, bool) or directions not in (2, 4):
         raise ValueError(f"directions must be 2 or 4, got {directions!r}")
