@@ -470,3 +470,13 @@ def test_missed_calibration_is_corrected_on_the_real_packing(monkeypatch):
     assert c.info["corrections"][0]["mean_overlap"] < 0.02 * 0.9  # the stiff C under-overlapped
     mo = brute_mean_overlap(np.asarray(c.centers), np.asarray(c.radii))
     assert abs(mo / 0.02 - 1) < 0.2, mo
+
+
+def test_translated_box_gives_the_translated_packing():
+    shift = np.array([3.0, -2.0, 0.5])
+    a = vs.pack(250, penalty=0.3, rng=21)
+    b = vs.pack(250, penalty=0.3, rng=21, box=np.array([shift, shift + 1.2]))
+    assert a.n == b.n
+    np.testing.assert_allclose(b.centers - shift, a.centers, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.radii, a.radii, rtol=1e-12)  # box side rounds differently
+    np.testing.assert_allclose(b.rve - shift, a.rve, atol=1e-12)

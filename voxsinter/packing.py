@@ -348,6 +348,7 @@ def pack(
         mean_overlap_target=mean_overlap,
         mean_overlap=achieved,
         calibration=calibration,
+        kernel_seed=int(seeds[0]),
         seconds=time.perf_counter() - t_start,
         seconds_calibration=t_dep - t_cal,
         seconds_deposition=time.perf_counter() - t_dep,
