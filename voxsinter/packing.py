@@ -251,6 +251,12 @@ def pack(
     balance's slope, C <- C (achieved / target)^(P-1), and the packing redone (at most twice,
     listed in ``info["corrections"]``). The achieved value is ``info["mean_overlap"]``.
 
+    Neighbour search is local: placed spheres sit in a cell grid of cells >= 2 R_max wide, each
+    column of cells keeps its highest occupied layer, so both the drop (a column search from the
+    local heap height down) and the descent's neighbour list cost the same per particle at any
+    n. The whole deposition runs in numba (``voxsinter._pack_kernels``), whose own Mersenne
+    Twister is seeded from ``rng``: the same seed gives the same packing on any machine.
+
     Examples
     --------
     >>> c = pack(300, cv=0.24, mean_overlap=0.05, rng=0)
