@@ -23,6 +23,7 @@ tessellation_section.png; table: results/tessellation.csv.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -44,12 +45,16 @@ SEED = 2005
 SAF_RANGE = (0.6, 1.0)
 
 
-def _median_time(fn, repeats):
-    times = []
+def _median_time(fn, repeats, cpu=False):
+    """Median wall time of ``repeats`` calls (and median CPU time of this process if ``cpu``)."""
+    times, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    if cpu:
+        return statistics.median(times), statistics.median(cpus)
     return statistics.median(times)
 
 
@@ -134,15 +139,22 @@ def main(quick: bool = False) -> list[dict]:
     rows.append(dict(name=f"voxelize_{n_time}", value=time.perf_counter() - t0, unit="s"))
     rows.append(dict(name=f"voxel_vv_{n_time}", value=float(solid.mean()), unit=""))
     rows += backend_rows(solid, repeats)
-    t_sections = _median_time(lambda im=solid: vs.tessellate_sections(im, every=8), repeats)
+    load = os.getloadavg()[0]
+    t_sections, cpu_sections = _median_time(
+        lambda im=solid: vs.tessellate_sections(im, every=8), repeats, cpu=True
+    )
+    load = max(load, os.getloadavg()[0])
     cells = vs.tessellate_sections(solid, every=8)
     n_sec = len(cells.sections)
     label = f"tessellate_{n_sec}_sections_{n_time}^3"
     if n_time == 512:
         rows.append(dict(name=label, value=t_sections, unit="s", target=f"< {TARGET_SECONDS:g} s",
-                         passed=bool(t_sections < TARGET_SECONDS)))
+                         passed=bool(t_sections < TARGET_SECONDS), load_average=load,
+                         cpu_s=cpu_sections))
     else:
-        rows.append(dict(name=label, value=t_sections, unit="s"))
+        rows.append(dict(name=label, value=t_sections, unit="s", load_average=load,
+                         cpu_s=cpu_sections))
+    rows.append(dict(name=f"{label}_cpu", value=cpu_sections, unit="s (process CPU time)"))
     rows.append(dict(name=f"cells_{n_time}^3_vv0.90", value=cells.n, unit="cells"))
     rows.append(dict(name=f"ca_sum_equals_sa_{n_time}^3",
                      value=bool(np.isclose(cells.total_ca,
