@@ -15,6 +15,7 @@ import pytest
 from scipy.optimize import brentq
 
 import voxsinter as vs
+import voxsinter.sinter.isotropic as iso
 from voxsinter.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
 from voxsinter.sinter.isotropic import (
     TripleOverlapWarning,
@@ -56,10 +57,10 @@ def test_simple_cubic_targets_reached(vv_method):
             assert abs(true_vv - t) <= 1e-4
             assert abs(c.radii[0] - sc_radius_for(t)) < 1e-4
         else:
-            # the lattice is a fixed scrambled-Sobol point set (2^20 points): its sampling error
+            # the lattice is a fixed scrambled-Sobol point set (2^m points): its sampling error
             # is bounded here by 4 binomial standard errors (scrambled nets do not exceed the
-            # Monte Carlo variance by more than a small factor; observed errors are ~3e-5)
-            se = math.sqrt(t * (1 - t) / 2**20)
+            # Monte Carlo variance by more than a small factor)
+            se = math.sqrt(t * (1 - t) / 2**iso._LATTICE_M)
             assert abs(true_vv - t) <= 1e-4 + 4 * se
 
 

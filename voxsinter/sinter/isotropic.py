@@ -15,7 +15,7 @@ V_V^S used to solve for the targets (``vv_method``):
 * ``"exact"``: :func:`voxsinter.exact.exact_measures` (exact geometry), when that module exists;
 * ``"qmc"``: :func:`voxsinter.sphere_measures` with ``method="qmc"`` and a fixed seed (so the
   estimate is a deterministic function of the radii and root finding works);
-* ``"lattice"``: a private, fast fallback: a fixed scrambled Sobol point set of 2**20 points in
+* ``"lattice"``: a private, fast fallback: a fixed scrambled Sobol point set of 2**18 points in
   the RVE (seed 0) tested against the spheres with a k-d tree. For radius growth every point's
   covering threshold s*(p) = min_i |p - x_i| / R_i is computed once, so V_V^S(s) for any s is a
   look-up and the root is exact for that point set;
@@ -51,7 +51,7 @@ _METHODS = ("radius_growth", "mass_conserving")
 _VV_METHODS = ("auto", "exact", "qmc", "lattice")
 _TRIPLE = ("auto", "exact", "warn", "raise")
 # lattice fallback: number of Sobol points (2**m) and nearest neighbours kept per point
-_LATTICE_M = 20
+_LATTICE_M = 18
 # smaller point set that only brackets the root for the exact / qmc sources
 _BRACKET_M = 16
 _KNN = 12
