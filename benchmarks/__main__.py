@@ -6,7 +6,9 @@
 
 Each ``benchmarks/bench_<name>.py`` exposes ``main(quick=False) -> list[dict]``; rows that carry
 ``target`` and ``passed`` are the targets of the issues and go into
-``benchmarks/results/summary[_quick].md`` with a pass/fail mark.
+``benchmarks/results/summary[_quick].md`` with a pass/fail mark; other rows with ``name`` and
+``value`` are listed below them unless they carry ``summary=False`` (detail rows kept in the CSV
+only).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def summarise(results: dict[str, list[dict] | str], quick: bool, seconds: dict) 
                     f"| {name} | {r.get('name', '')} | {_fmt(r.get('value', ''))} | "
                     f"{r.get('unit', '')} | {r.get('target')} | {mark} |"
                 )
-            elif "name" in r and "value" in r:
+            elif "name" in r and "value" in r and r.get("summary", True):
                 others.append(
                     f"| {name} | {r['name']} | {_fmt(r['value'])} | {r.get('unit', '')} |"
                 )

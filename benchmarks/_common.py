@@ -9,7 +9,16 @@ import statistics
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+#: Where results go: benchmarks/results, or the folder named by VOXSINTER_BENCH_RESULTS (the smoke
+#: test uses a temporary folder so that it never overwrites the committed results).
+RESULTS = Path(
+    os.environ.get("VOXSINTER_BENCH_RESULTS") or Path(__file__).resolve().parent / "results"
+)
+
+
+def tiny() -> bool:
+    """True when VOXSINTER_BENCH_TINY=1: scripts that honour it shrink to a few seconds each."""
+    return os.environ.get("VOXSINTER_BENCH_TINY", "") not in ("", "0")
 
 
 def timed(fn, *args, repeats=3, warmup=True, **kwargs):
