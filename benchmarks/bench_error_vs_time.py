@@ -137,6 +137,11 @@ def run_voxels(compact, sizes) -> list[tuple[str, str, int, float, object]]:
 
     out = []
     side = compact.rve[1] - compact.rve[0]
+    with warnings.catch_warnings():  # untimed pass on this scene (first-touch, thread start-up)
+        warnings.simplefilter("ignore")
+        img = vs.voxelize(compact, sizes[0], labels=True)
+        for d in (3, 13):
+            vs.image_measures(img, spacing=tuple(side[::-1] / sizes[0]), directions=d)
     for n in sizes:
         def render(n=n):
             return vs.voxelize(compact, n, labels=True)
