@@ -254,6 +254,35 @@ def test_simple_cubic_against_closed_form():
     assert rows[256, 13][2] == pytest.approx(factor - 1, abs=0.02)
 
 
+def test_near_contact_gap_bias_is_first_order():
+    # two equal spheres with 0.5% overlap (one contact each): the voxel image closes the gap
+    # where it is thinner than about a voxel, so S_V^SV falls short by ~ c h / R per contact;
+    # the isolated ball (test_ball_*) has no such bias. Closed form of the true area: two
+    # spheres minus the two caps of height R - D/2 beyond the radical plane.
+    rng = np.random.default_rng(0)
+    steps = lattice_directions(13)
+    w = direction_weights(steps, np.ones(3))
+    deficit = []
+    for rv in (5.0, 10.0, 20.0):
+        n = int(4 * rv + 12)
+        h = 1.0 / n
+        r = rv * h
+        dist = 2 * r - 0.005 * r
+        area = 2 * (4 * math.pi * r * r - 2 * math.pi * r * (r - dist / 2))
+        expected = area * np.sum(w / (npairs((n, n, n), steps) * h**3))
+        errs = []
+        for _ in range(4):
+            e = rng.normal(size=3)
+            e /= np.linalg.norm(e)
+            mid = 0.5 + rng.uniform(-0.5, 0.5, 3) * h
+            c = Compact([mid - dist / 2 * e, mid + dist / 2 * e], [r, r], box=1.0)
+            errs.append(measure(vs.voxelize(c, n), spacing=h, directions=13).sv_sv / expected - 1)
+        deficit.append(float(np.mean(errs)))
+    print("near-contact deficit at R = 5, 10, 20 voxels", deficit)
+    assert all(d < 0 for d in deficit)
+    assert 0.3 < deficit[1] / deficit[0] < 0.7 and 0.3 < deficit[2] / deficit[1] < 0.7
+
+
 @pytest.fixture(scope="module")
 def green_rows():
     """A random green compact (2516 spheres in the box, R median 0.041 = 10.6 voxels at 256)

@@ -342,9 +342,12 @@ def image_measures(
     - Isolated balls are fine: S_V^SV within 0.5% for radius 6 to 32 with 13 directions.
     - Near-touching spheres: the gap between two spheres is thinner than a voxel over a disc of
       radius ~ sqrt(R h) around each contact, where the voxel image closes it and both free
-      surfaces vanish. S_V^SV of a green compact (mean overlap 0.5%) is therefore biased low,
-      about linearly in h/R: -23%, -12%, -6% at R = 2.7, 5.3, 10.6 voxels (13 directions;
-      "iur" -35%, -19%, -10%).
+      surfaces vanish: about -0.13 h / R of a sphere's S_V^SV per contact (two spheres with
+      0.5% overlap: -2.9%, -1.3%, -0.6% at R = 5, 10, 20 voxels). A green compact (mean
+      overlap 0.5%, ~6 contacts per sphere) is therefore biased low, about linearly in h / R:
+      -23%, -12%, -6% at R = 2.7, 5.3, 10.6 voxels (13 directions; "iur" -35%, -19%, -10%);
+      the 12,278-sphere RVE of benchmarks/bench_voxels.py: -37%, -20%, -10%, -5% at 64, 128,
+      256, 512 voxels per side.
     - The same closed gaps join voxels of different labels with no void between them, which
       counts as grain boundary: S_V^SS of a green compact is biased high by many times its tiny
       true value (x32, x17, x9.6 at the same resolutions). S_V^SS of small necks is not
