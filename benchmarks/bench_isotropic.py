@@ -163,19 +163,15 @@ def main(quick: bool = False) -> list[dict]:
 
     # ---- curves for the figure --------------------------------------------------------------
     curves = {}
-    fig_steps = 6 if quick else 12
+    fig_steps = 7 if quick else 13
     for cv in (0.0, 0.24, 0.32):
         c = green if cv == 0.24 else _pack(n, cv, calibrate=not quick)
         g = exact_measures(c).vv
-        curves[f"CV {cv:g} (green {g:.3f})"] = vs.densification_curve(
-            c, vv=np.linspace(g, 0.97, fig_steps + 1)[1:]
-        )
+        curves[f"CV {cv:g} (green {g:.3f})"] = vs.densification_curve(c, steps=fig_steps)
     for k in (30, 80) if quick else (60, 150):
         c = vs.agglomerate(green, n_voids=k, void_radius=0.05, rng=7)
         g = exact_measures(c).vv
-        curves[f"CV 0.24, {k} voids (green {g:.3f})"] = vs.densification_curve(
-            c, vv=np.linspace(g, 0.97, fig_steps + 1)[1:]
-        )
+        curves[f"CV 0.24, {k} voids (green {g:.3f})"] = vs.densification_curve(c, steps=fig_steps)
     long_rows = []
     for lab, cu in curves.items():
         for r in cu.rows:

@@ -37,7 +37,6 @@ MEASURE_FIELDS = (
 
 _MEASURES = ("spheres", "voxels")
 _SPHERE_METHODS = ("exact", "qmc", "mc")
-_DEFAULT_STEPS = 20
 _DEFAULT_TOP = 0.97
 
 
@@ -157,6 +156,7 @@ def densification_curve(
     n_points: int = 10**6,
     tol: float = 1e-4,
     vv_method: str = "auto",
+    steps: int = 20,
     rng=None,
     progress: bool = False,
 ) -> DensificationCurve:
@@ -168,8 +168,8 @@ def densification_curve(
         The green compact.
     vv, scale, shrinkage : float or (k,) array_like, optional
         Targets, as for :func:`voxsinter.sinter_isotropic` (give at most one). With none given the
-        curve has 20 steps: the green compact (s = 1 or e = 0) and 19 targets evenly spaced in
-        V_V^S from the green density up to 0.97.
+        curve has ``steps`` steps: the green compact (s = 1 or e = 0) and ``steps - 1`` targets
+        evenly spaced in V_V^S from the green density up to 0.97.
     measures : sequence of {"spheres", "voxels"}
         Measure sources. "spheres": :func:`voxsinter.sphere_measures` on the spheres;
         "voxels": :func:`voxsinter.voxelize` (labels) of the RVE then
@@ -186,6 +186,8 @@ def densification_curve(
         Point budget of the "qmc"/"mc" sphere measures.
     tol, vv_method
         Passed to :func:`voxsinter.sinter_isotropic`.
+    steps : int
+        Number of steps (>= 2) of the default targets (ignored when targets are given).
     rng : numpy.random.Generator, int or None
         Randomness of the "mc"/"qmc" sphere measures (one independent stream per step, spawned
         from ``rng``); the curve is deterministic given ``rng``.
@@ -227,6 +229,7 @@ def densification_curve(
     if directions not in (3, 13, "iur"):
         raise ValueError(f"directions must be one of 3, 13, 'iur'; got {directions!r}")
     n_points = as_int(n_points, "n_points", min_value=1000)
+    steps = as_int(steps, "steps", min_value=2)
     _check_available(measures)
     gen = as_rng(rng)
 
@@ -235,7 +238,7 @@ def densification_curve(
     if len(given) > 1:
         raise ValueError(f"give at most one of vv, scale, shrinkage; got {given}")
     if not given:
-        states = _default_states(compact, method, tol, vv_method, progress)
+        states = _default_states(compact, method, tol, vv_method, steps, progress)
     else:
         states = sinter_isotropic(
             compact,
@@ -282,8 +285,8 @@ def densification_curve(
     )
 
 
-def _default_states(compact, method, tol, vv_method, progress):
-    """The green compact plus 19 targets evenly spaced in V_V^S up to 0.97."""
+def _default_states(compact, method, tol, vv_method, steps, progress):
+    """The green compact plus ``steps - 1`` targets evenly spaced in V_V^S up to 0.97."""
     from voxsinter.sinter.isotropic import sinter_isotropic
 
     key = "scale" if method == "radius_growth" else "shrinkage"
@@ -295,7 +298,7 @@ def _default_states(compact, method, tol, vv_method, progress):
         raise ValueError(
             f"the compact's density {g:.4f} is already at or above {_DEFAULT_TOP}; pass vv= targets"
         )
-    targets = np.linspace(g, _DEFAULT_TOP, _DEFAULT_STEPS)[1:]
+    targets = np.linspace(g, _DEFAULT_TOP, steps)[1:]
     rest = sinter_isotropic(
         compact, vv=targets, method=method, tol=tol, vv_method=vv_method, progress=progress
     )

@@ -19,8 +19,12 @@ V_V^S used to solve for the targets (``vv_method``):
   the RVE (seed 0) tested against the spheres with a k-d tree. For radius growth every point's
   covering threshold s*(p) = min_i |p - x_i| / R_i is computed once, so V_V^S(s) for any s is a
   look-up and the root is exact for that point set;
-* ``"auto"`` (default): the first of exact, qmc, lattice that is available. The lattice always
-  supplies the initial bracket, so the slower sources are evaluated only a few times per target.
+* ``"auto"`` (default): the first of exact, qmc, lattice that is available. A small lattice
+  (2**16 points) always supplies the starting point, so the slower sources are evaluated only a
+  few times per target (exact: Newton with the exact slope, typically 2-4 evaluations).
+
+The lattice is a sampling estimate: the 1e-4 tolerance then holds for the lattice's own V_V^S,
+whose error against the exact value is a few 1e-4 (measured in benchmarks/bench_isotropic.py).
 
 Each returned Compact's ``info["sintering"]`` records the model, the scale or shrinkage, the
 target, the V_V^S reached and the source used to measure it.
@@ -466,7 +470,7 @@ def sinter_isotropic(
     scale : float or (k,) array_like, optional
         Radius factors s >= 1 (``method="radius_growth"`` only).
     shrinkage : float or (k,) array_like, optional
-        Linear shrinkages e = Delta L / L0 in [0, 1) (``method="mass_conserving"`` only).
+        Linear shrinkages e = Delta L / L0 in [0, 0.5) (``method="mass_conserving"`` only).
     method : {"radius_growth", "mass_conserving"}
     tol : float
         Absolute tolerance on V_V^S when solving for ``vv`` targets (default 1e-4).
@@ -497,16 +501,26 @@ def sinter_isotropic(
     Notes
     -----
     Radius growth: R_i(s) = s R_i, centres fixed. For a target V the factor s solves
-    V_V^S(s) = V by Brent's method in a bracket taken from the lattice estimate, to ``tol``.
-    The contact list is found once with a skin 2 (s_max - 1) R_max covering the largest factor,
-    and filtered per target.
+    V_V^S(s) = V. The lattice gives the starting point; with the exact source a safeguarded
+    Newton iteration follows, using the exact slope: the union of balls grows only through its
+    free surface, whose points move outward at R_i per unit s, so
+    dV_V^S/ds = sum_i R_i A_free,i / |RVE| (A_free,i inside the RVE, from
+    :func:`voxsinter.exact.exact_parts`); with the "qmc" source Brent's method runs in a bracket
+    about the lattice estimate. Targets are solved in increasing order, each bracketed from
+    below by the previous factor. The contact list is found once, with a skin
+    2 (s_max - 1) R_max covering the largest factor, and filtered per target.
 
     Mass conserving: x_i(e) = c + (x_i - c)(1 - e) with c the RVE centre; the radii solve
     V_i(R; x(e)) = V_i(R0; x(0)) for every particle by Newton's method on the sparse Jacobian
-    dV_i/dR_i = 4 pi R_i^2 - sum_j (2 pi R_i h_ij - pi a_ij^2 R_i / D_ij),
-    dV_i/dR_j = -pi a_ij^2 R_j / D_ij. The box and the RVE shrink with the compact (the window
-    follows the same material), so V_V^S is measured in the shrunken RVE; with no triple overlaps
-    and every particle inside the window V_V^S = V_V^S(0) / (1 - e)^3.
+    dV_i/dR_i = A_free,i + sum_j A_ij R_i / D_ij, dV_i/dR_j = -A_ij R_j / D_ij (A_ij the face
+    area on the ij radical plane, A_free,i the free surface; pairwise A_ij = pi a_ij^2 and
+    A_free,i = 4 pi R_i^2 - sum_j 2 pi R_i h_ij). With ``triple="exact"`` the residual and
+    A_free are exact and the disc areas are scaled to each particle's exact face area (a
+    chord iteration: exact at convergence, to 1e-12 relative). Target densities are solved for e
+    by Brent's method. The box and the RVE shrink with the compact (the window follows the same
+    material), so V_V^S is measured in the shrunken RVE: with every particle inside the window
+    V_V^S = V_V^S(0) / (1 - e)^3 exactly; in a packing, material also crosses the window faces.
+    Shrinkages are limited to [0, 0.5).
 
     Examples
     --------
