@@ -361,6 +361,23 @@ def test_bad_input():
         vs.image_measures(np.zeros((4, 4, 4), bool), spacing=(1, 0, 1))
     with pytest.raises(ValueError, match="directions"):
         vs.section_measures(np.zeros((4, 4), bool), directions=3)
+    with pytest.raises(ValueError, match="section_measures"):
+        vs.image_measures(np.ones((1, 5, 5), bool))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_invariant_under_axis_permutations_and_flips(seed):
+    # the 3 and 13 direction sets (isotropic spacing) map onto themselves under the symmetries
+    # of the cube, so the estimates must not change (up to summation order)
+    rng = np.random.default_rng(seed)
+    lab = rng.integers(0, 4, size=(9, 11, 13)).astype(np.int32)
+    for d in (3, 13):
+        ref = measure(lab, directions=d)
+        for im in (lab.transpose(2, 0, 1), lab.transpose(1, 2, 0), lab[::-1], lab[:, ::-1, ::-1]):
+            m = measure(np.ascontiguousarray(im), directions=d)
+            assert m.vv == ref.vv
+            assert m.sv_sv == pytest.approx(ref.sv_sv, rel=1e-12)
+            assert m.sv_ss == pytest.approx(ref.sv_ss, rel=1e-12)
 
 
 # ---- sections ------------------------------------------------------------------------------------

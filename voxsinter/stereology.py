@@ -42,8 +42,9 @@ class UnderResolvedWarning(UserWarning):
     """The features are only a few voxels across; surface densities are biased low.
 
     Raised by :func:`image_measures` and :func:`section_measures` when the mean chord length of
-    the solid or of the void, 4 V_V / S_V or 4 (1 - V_V) / S_V (2-D: pi A_A / (S_V ...), see the
-    functions), is below ``MIN_CHORD_VOXELS`` = 3 voxels. Two boundaries closer than one lattice
+    the solid or of the void, 4 V_V / S_V or 4 (1 - V_V) / S_V (the same in 2-D, where the
+    mean chord pi A_A / L_A equals 4 A_A / S_V with S_V = (4 / pi) L_A), in voxels (geometric
+    mean of the spacing), is below ``MIN_CHORD_VOXELS`` = 3. Two boundaries closer than one lattice
     step are not seen, so 2 P_L misses them; with an exponential chord-length model the fraction
     of intercepts lost is about 1 - exp(-1 / l), l the mean chord in voxels (the message states
     this estimate; it is an order of magnitude, not a correction).
@@ -235,6 +236,7 @@ def _lattice_counts(img3, steps, spacing3):
         if tot == 0:
             raise ValueError(
                 f"image of shape {img3.shape} is too small for test lines of step {st.tolist()}"
+                " (a single plane? use section_measures)"
             )
         n_pairs += int(tot)
         den = npair * length
@@ -415,7 +417,11 @@ def image_measures(
         sv_ss = ss_err = math.nan
     _warn_resolution(vv, sv_sv, sp, "image_measures")
     return Measures(
-        vv=vv, sv_ss=float(sv_ss), sv_sv=float(sv_sv), vv_err=vv_err, sv_ss_err=float(ss_err),
+        vv=vv,
+        sv_ss=float(sv_ss),
+        sv_sv=float(sv_sv),
+        vv_err=float(vv_err),
+        sv_ss_err=float(ss_err),
         sv_sv_err=float(sv_err), method=method, n_points=n_points,
     )
 
@@ -521,6 +527,10 @@ def section_measures(section, /, *, spacing=None, directions=4) -> Measures:
         sv_ss = ss_err = math.nan
     _warn_resolution(vv, sv_sv, sp2, "section_measures")
     return Measures(
-        vv=vv, sv_ss=float(sv_ss), sv_sv=float(sv_sv), vv_err=vv_err, sv_ss_err=float(ss_err),
+        vv=vv,
+        sv_ss=float(sv_ss),
+        sv_sv=float(sv_sv),
+        vv_err=float(vv_err),
+        sv_ss_err=float(ss_err),
         sv_sv_err=float(sv_err), method=f"section-{directions}", n_points=n_points,
     )
