@@ -312,3 +312,31 @@ def test_triple_overlaps_against_grid_oracle():
         checked += 1
         assert bool(triple_overlaps(c, r).any()) == answers.pop()
     assert checked > 60
+
+
+@pytest.mark.slow
+def test_qmc_source_reaches_target():
+    (c,) = sinter_isotropic(simple_cubic(R0), vv=[0.7], vv_method="qmc")
+    rec = c.info["sintering"]
+    assert rec["vv_method"] == "qmc"
+    assert abs(rec["vv"] - 0.7) <= 1e-4
+    # the qmc estimate itself has a sampling error (2^20 points): 4 binomial standard errors
+    assert abs(simple_cubic_measures(float(c.radii[0])).vv - 0.7) <= 1e-4 + 4 * math.sqrt(
+        0.21 / 2**20
+    )
+
+
+@needs_exact
+def test_solution_invariant_under_permutation_and_translation():
+    rng = np.random.default_rng(5)
+    centers = 0.1 + rng.random((80, 3))
+    radii = rng.uniform(0.07, 0.11, 80)
+    a = vs.Compact(centers, radii)
+    perm = rng.permutation(80)
+    shift = np.array([0.3, -0.2, 0.5])
+    b = vs.Compact(centers[perm] + shift, radii[perm], box=a.box + shift, rve=a.rve + shift)
+    (sa,) = sinter_isotropic(a, vv=[0.8])
+    (sb,) = sinter_isotropic(b, vv=[0.8])
+    # both solve the same equation to 1e-6 in V_V^S; dV/ds > 0.5 here, so s agrees to ~1e-5
+    assert abs(sa.info["sintering"]["scale"] - sb.info["sintering"]["scale"]) < 1e-5
+    np.testing.assert_allclose(sb.radii, sa.radii[perm], rtol=1e-5)
