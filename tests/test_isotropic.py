@@ -337,6 +337,6 @@ def test_solution_invariant_under_permutation_and_translation():
     b = vs.Compact(centers[perm] + shift, radii[perm], box=a.box + shift, rve=a.rve + shift)
     (sa,) = sinter_isotropic(a, vv=[0.8])
     (sb,) = sinter_isotropic(b, vv=[0.8])
-    # both solve the same equation to 1e-6 in V_V^S; dV/ds > 0.5 here, so s agrees to ~1e-5
+    # both solve the same equation to 1e-6 in V_V^S; dV/ds = 0.45 here, so s agrees to 5e-6
     assert abs(sa.info["sintering"]["scale"] - sb.info["sintering"]["scale"]) < 1e-5
     np.testing.assert_allclose(sb.radii, sa.radii[perm], rtol=1e-5)
