@@ -300,9 +300,9 @@ def test_stiffer_penalty_less_overlap():
 def test_calibration_recorded(p2000):
     cal = p2000.info["calibration"]
     assert len(cal) >= 1
-    assert p2000.info["penalty"] == cal[-1]["penalty"] or any(
-        h["penalty"] == p2000.info["penalty"] for h in cal
-    )
+    # the calibrated C, scaled with the radii when the pilot's density resized them
+    c = p2000.info["penalty"] / p2000.info["radius_rescale"]
+    assert any(math.isclose(h["penalty"], c, rel_tol=1e-12) for h in cal)
     assert p2000.info["mean_overlap_target"] == 0.005
 
 

@@ -39,6 +39,8 @@ _CORRECTION_TOL = 0.10
 # Repacks with radii grown by _GROW when the heap does not reach the lid everywhere.
 _MAX_REFILLS = 4
 _GROW = 1.04
+# Solid the n balls hold, relative to the density a pilot packing reached (overfill margin).
+_FILL_MARGIN = 1.05
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,8 +208,10 @@ def pack(
     min_step : float
         d_min as a fraction of the particle's radius, in (0, step0].
     fill : float
-        Sum of ball volumes / box volume the n radii are sized for, in (0, 2]; must exceed the
-        density the packing reaches so that the heap reaches the lid.
+        Upper bound of the sum of ball volumes / box volume the n radii are sized for, in (0, 2];
+        must exceed the density the packing reaches so that the heap reaches the lid. With
+        ``mean_overlap`` the pilot packings measure that density and the radii are sized for 5%
+        more than it (so only a few per cent of the particles are skipped at the lid).
     rng : numpy.random.Generator, int or None
         Source of randomness; the same seed gives the same packing.
     progress : bool
@@ -237,7 +241,10 @@ def pack(
     Sizing: MODEL.md 5 says to size the radii for a density "a little below" what the packing
     reaches; that would underfill. Instead the radii are scaled so that the n balls hold
     ``fill`` (default 0.68) times the box volume, more than deposition can fit, so the heap reaches
-    the lid and the RVE lies in packed material. If no particle had to be skipped, or some 3 x 3
+    the lid and the RVE lies in packed material. When C is calibrated, the last pilot packing
+    tells the density deposition reaches, and the radii (and C with them) are shrunk to hold 5%
+    more than that: 14,301 requested particles then place about 14,200 instead of about 12,300
+    (``info["radius_rescale"]``). If no particle had to be skipped, or some 3 x 3
     block of cell-grid columns (cells are 2 R_max wide) has no sphere whose top comes within
     2 R_max of the lid, the packing is redone with radii 4% larger (up to 4 times; then a
     ValueError naming fill), C growing with the radii; the repacks are listed in
@@ -305,9 +312,18 @@ def pack(
                  min_step=min_step)
 
     calibration = []
+    rescale = 1.0
     t_cal = time.perf_counter()
     if mean_overlap is not None:
         penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
+        # The pilot shows what density deposition reaches: shrink the radii so that the n balls
+        # hold only _FILL_MARGIN more than that, so few particles are skipped at the lid (the
+        # refill loop below grows them again should the heap fall short).
+        reached = fill * calibration[-1]["placed_volume"]
+        if reached * _FILL_MARGIN < fill:
+            rescale = (reached * _FILL_MARGIN / fill) ** (1.0 / 3.0)
+            radii, scale, penalty = radii * rescale, scale * rescale, penalty * rescale
+            fill = reached * _FILL_MARGIN
     t_dep = time.perf_counter()
 
     refills, corrections = [], []
@@ -347,6 +363,7 @@ def pack(
         cv=cv,
         median_radius=float(scale * (_GROW ** len(refills))),
         fill=fill,
+        radius_rescale=rescale,
         heap_full=full,
         refills=refills,
         corrections=corrections,
@@ -399,7 +416,8 @@ def _calibrate(radii, box, target, knobs, seeds, history, progress) -> float:
                                          progress=progress, desc=f"calibrating C ({it + 1})",
                                          **knobs)
         mo = _mean_overlap_arrays(centers[placed], pilot[placed])
-        history.append({"penalty": c, "mean_overlap": mo, "n": int(placed.sum())})
+        history.append({"penalty": c, "mean_overlap": mo, "n": int(placed.sum()),
+                        "placed_volume": float(np.sum(pilot[placed] ** 3) / np.sum(pilot**3))})
         if not mo > 0:
             logc -= 2.0  # no overlap at all: much softer
             continue
