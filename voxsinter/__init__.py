@@ -48,6 +48,8 @@ _API = {
     "saf_ca_map": "voxsinter.tessellation",
     "peak_path": "voxsinter.tessellation",
     "CellTable": "voxsinter.tessellation",
+    "PeakPath": "voxsinter.tessellation",
+    "UnderResolvedWarning": "voxsinter.stereology",
     "SafCaMap": "voxsinter.tessellation",
     "load_scene": "voxsinter.scene",
     "run_scene": "voxsinter.study",
