@@ -96,7 +96,7 @@ def _cmd_measure(args) -> int:
     solid = image > 0 if image.dtype != bool else image
     if not args.no_tessellation:
         cells = vs.tessellate_sections(solid, every=args.every, spacing=spacing)
-        cmap = vs.saf_ca_map(cells)
+        cmap = vs.saf_ca_map(cells, saf_range=(0.6, 1.0))
         row["n_cells"] = len(cells.ca)
         from voxsinter import plot
 

@@ -41,6 +41,9 @@ from voxsinter.scene import load_scene, quick_scene, scene_hash, scene_to_toml
 __all__ = ["StudyResult", "run_scene"]
 
 MANIFEST_VERSION = 1
+# SAF range of the maps: above V_V ~ 0.75 nearly every cell has SAF > 0.6, and over the full
+# (0, 1) range the peak would sit in the top bins with no visible SAF moves.
+_SAF_RANGE = (0.6, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -446,7 +449,7 @@ class _Run:
             cells = vs.tessellate_sections(
                 solid, every=ms["tessellation_every"], axes=tuple(ms["tessellation_axes"])
             )
-            cmap = vs.saf_ca_map(cells)
+            cmap = vs.saf_ca_map(cells, saf_range=_SAF_RANGE)
         self.maps.append(cmap)
         self.map_vv.append(row["vv_reference"])
         row["n_cells"] = len(cells.ca)
