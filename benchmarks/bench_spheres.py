@@ -14,7 +14,7 @@ numba kernels (compile time reported apart).
 
 Rows: name, value, unit (and target, passed where the issue names one) plus context columns.
 Run ``python benchmarks/bench_spheres.py [--quick]``; writes benchmarks/results/spheres.csv and
-benchmarks/results/spheres_error_time.png.
+benchmarks/results/spheres_error_time.png (``spheres_quick.*`` with ``--quick``).
 """
 
 from __future__ import annotations
@@ -113,6 +113,10 @@ def main(quick: bool = False) -> list[dict]:
 
     sc = simple_cubic(0.6)
     rve, note = _rve(quick)
+    rows.append(dict(name="rve spheres in the box", value=rve.n, unit="spheres", case="rve",
+                     note=f"{note}; {N_RVE} requested"))
+    rows.append(dict(name="rve spheres meeting the RVE", value=int(rve.meets().sum()),
+                     unit="spheres", case="rve"))
     # ---- warm-up: numba compilation (cache=True makes later processes faster)
     t0 = time.perf_counter()
     for label in METHODS:
@@ -224,27 +228,28 @@ def main(quick: bool = False) -> list[dict]:
         r.setdefault("quick", quick)
         r.setdefault("rve_source", note)
 
-    _write(rows)
-    _plot(curves, vv_curves)
+    tag = "_quick" if quick else ""
+    _write(rows, tag)
+    _plot(curves, vv_curves, tag)
     _print(rows)
     return rows
 
 
-def _write(rows):
+def _write(rows, tag):
     RESULTS.mkdir(parents=True, exist_ok=True)
     keys = ["name", "value", "unit", "target", "passed"]
     for r in rows:
         keys += [k for k in r if k not in keys]
     from voxsinter._atomic import atomic_path
 
-    path = RESULTS / "spheres.csv"
+    path = RESULTS / f"spheres{tag}.csv"
     with atomic_path(path, suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
 
 
-def _plot(curves, vv_curves):
+def _plot(curves, vv_curves, tag):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -282,7 +287,7 @@ def _plot(curves, vv_curves):
     fig.tight_layout()
     from voxsinter._atomic import atomic_path
 
-    with atomic_path(RESULTS / "spheres_error_time.png", suffix=".png") as tmp:
+    with atomic_path(RESULTS / f"spheres_error_time{tag}.png", suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
