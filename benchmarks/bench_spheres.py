@@ -23,16 +23,21 @@ import argparse
 import csv
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-import voxsinter as vs
-from voxsinter.reference import simple_cubic, simple_cubic_measures
+HERE = Path(__file__).resolve().parent
+if str(HERE.parent) not in sys.path:
+    sys.path.insert(0, str(HERE.parent))
 
-RESULTS = Path(__file__).resolve().parent / "results"
+import voxsinter as vs  # noqa: E402
+from benchmarks._common import RESULTS, tiny  # noqa: E402
+from voxsinter.reference import simple_cubic, simple_cubic_measures  # noqa: E402
+
 FIELDS = ("vv", "sv_sv", "sv_ss")
 METHODS = {  # label -> (method, volume)
     "mc": ("mc", "points"),
@@ -44,8 +49,19 @@ N_RVE = 14301
 SEED = 2026
 
 
+def _stand_in(n):
+    """Independent uniform centres (a Boolean model), not a deposited packing."""
+    rng = np.random.default_rng(SEED)
+    r = vs.lognormal_radii(n, cv=0.24, rng=rng)
+    r *= (0.6 * 1.2**3 / (4 / 3 * math.pi * np.sum(r**3))) ** (1 / 3)
+    c = r[:, None] + rng.random((n, 3)) * (1.2 - 2 * r[:, None])
+    return vs.Compact(c, r)
+
+
 def _rve(quick: bool):
     """The 14,301-sphere green RVE (packed once, cached) and a note on how it was made."""
+    if tiny():
+        return _stand_in(2000), "Boolean-model stand-in, 2000 spheres (VOXSINTER_BENCH_TINY)"
     cache = Path(tempfile.gettempdir()) / f"voxsinter-bench-spheres-rve-{N_RVE}-{SEED}.npz"
     if cache.exists():
         try:
@@ -59,12 +75,7 @@ def _rve(quick: bool):
         comp.save(cache)
         return comp, note
     except (ImportError, AttributeError, NotImplementedError):
-        # stand-in: independent uniform centres (a Boolean model), not a deposited packing
-        rng = np.random.default_rng(SEED)
-        r = vs.lognormal_radii(N_RVE, cv=0.24, rng=rng)
-        r *= (0.6 * 1.2**3 / (4 / 3 * math.pi * np.sum(r**3))) ** (1 / 3)
-        c = r[:, None] + rng.random((N_RVE, 3)) * (1.2 - 2 * r[:, None])
-        return vs.Compact(c, r), "Boolean-model stand-in (vs.pack unavailable)"
+        return _stand_in(N_RVE), "Boolean-model stand-in (vs.pack unavailable)"
 
 
 def _run(comp, label, n, seed):
@@ -110,6 +121,8 @@ def main(quick: bool = False) -> list[dict]:
     n_ref = 2 * 10**6 if quick else 5 * 10**7
     n_target = 10**6 if quick else 4 * 10**6
     max_reps = 1 if quick else 3
+    if tiny():
+        budgets, peer_max, n_ref, n_target = [20_000, 60_000], 60_000, 200_000, 60_000
 
     sc = simple_cubic(0.6)
     rve, note = _rve(quick)
@@ -150,7 +163,7 @@ def main(quick: bool = False) -> list[dict]:
                 m = runs[0][0]
                 row = dict(name=f"{case} {label} time", value=t, unit="s", case=case,
                            method=label, n_requested=n, n_points=m.n_points, repeats=reps,
-                           points_per_s=m.n_points / t)
+                           points_per_s=m.n_points / t, summary=False)
                 for f in FIELDS:
                     v = getattr(m, f)
                     row[f"{f}_rel_se"] = getattr(m, f + "_err") / v
@@ -171,7 +184,8 @@ def main(quick: bool = False) -> list[dict]:
                                         [p[f"{f}_rel_se"] for p in pts], t)
                     rows.append(dict(name=f"{case} {label} {f} rel. std. error at {t:g} s",
                                      value=e, unit="1", case=case, method=label,
-                                     extrapolated=extra))
+                                     extrapolated=extra,
+                                     summary=label in ("mc", "qmc") and f == "vv"))
 
     # ---- V_V^S alone (setup + the volume estimator only): the like-for-like comparison
     vv_curves = {}
@@ -189,7 +203,8 @@ def main(quick: bool = False) -> list[dict]:
                 true = math.sqrt(np.mean([(r[0] - ref_vv) ** 2 for r in runs])) / ref_vv
                 row = dict(name=f"{case} {label} vv-only time", value=t, unit="s", case=case,
                            method=label, n_requested=n, n_points=used, repeats=reps,
-                           points_per_s=used / t, vv_rel_se=e / v, vv_rel_err=true)
+                           points_per_s=used / t, vv_rel_se=e / v, vv_rel_err=true,
+                           summary=False)
                 rows.append(row)
                 pts.append(row)
             vv_curves[(case, label)] = pts
@@ -224,6 +239,9 @@ def main(quick: bool = False) -> list[dict]:
                     row.update(target=">= 5", passed=bool(e_mc / e_q >= 5))
                 rows.append(row)
     for r in rows:
+        if tiny():  # a smoke run on a small stand-in: the issue's targets do not apply
+            r.pop("target", None)
+            r.pop("passed", None)
         r.setdefault("load_avg_1min", load)
         r.setdefault("quick", quick)
         r.setdefault("rve_source", note)
