@@ -3,18 +3,22 @@
     python benchmarks/bench_scaling.py [--quick]
 
 * Packing ``vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1)``: time and peak memory against n
-  (full: 10^3, 10^4, 10^5 and 10^6 when the 10^5 run predicts it takes under 10 minutes, else a
-  row says it was skipped; ``--quick``: 10^3, 3 10^3, 10^4). Each n runs in its own child
-  process (after a warm-up ``pack(300)`` that loads the numba cache), so that memory is the
-  child's own: **peak resident set size** from ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` in
-  the child at exit (what the parent's RUSAGE_CHILDREN would give for that child alone), and its
-  increase over the same figure taken just before the timed call (interpreter, libraries and
-  warm-up). The packed compacts are saved and reused below.
+  (full: 10^3, 3 10^3, 10^4, 10^5 and 10^6 when the 10^5 run predicts it takes under 10 minutes,
+  else a row says it was skipped; ``--quick``: 10^3, 3 10^3, 10^4). The total time includes the
+  penalty calibration (small trial packings, a roughly constant cost), so the exponent with the
+  target is fitted to the deposition time that ``pack`` records in ``compact.info``. Each n
+  runs in its own child process (after a warm-up ``pack(300)`` that loads the numba cache), so
+  that memory is the child's own: **peak resident set size**, ``ru_maxrss`` of
+  ``resource.getrusage(RUSAGE_SELF)`` in the child at exit (what the parent's RUSAGE_CHILDREN
+  would give for that child alone), and its increase over the same figure taken just before
+  the timed call (interpreter, libraries and warm-up). The packed compacts are saved and reused.
 * ``vs.voxelize`` of the 10^4-particle compact at N = 64, 128, 256 (full: also 512), solid and
   labels, against the number of voxels N^3.
 * One LPR step (``vs.sinter_lpr(c, lazy=True)``, then ``run.step()``; default solver "auto":
-  direct up to 2,000 free particles, AMG-preconditioned CG above) against n: the first step
-  (contact list, factorisation / AMG set-up) and the median of the next two are reported apart.
+  direct up to 2,000 free particles, AMG-preconditioned CG above) against n (quick: 10^3,
+  3 10^3; full: up to 10^5, a size skipped when the last two predict its steps take > 600 s):
+  the first step (contact list, factorisation / AMG set-up) and the median of the later ones
+  (quick: one, full: two) are reported apart.
 * Exact measures ``vs.sphere_measures(c, method="exact")`` against n.
 
 The exponent p of t ~ size^p is a least-squares line through (log size, log t). Writes
@@ -43,6 +47,7 @@ if str(HERE.parent) not in sys.path:
 from benchmarks._common import RESULTS, timed, tiny, write_csv  # noqa: E402
 
 MILLION_BUDGET = 600.0  # run the 10^6 packing only when predicted below this (s)
+LPR_BUDGET = 600.0  # skip an LPR size whose steps are predicted to take longer (s)
 
 _CHILD = r"""
 import json, resource, statistics, sys, time
@@ -52,15 +57,19 @@ t0 = time.perf_counter()
 vs.pack(300, cv=0.24, mean_overlap=0.005, rng=1)  # warm-up: numba compile / cache load
 warm = time.perf_counter() - t0
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-times = []
+times, dep, cal = [], [], []
 for _ in range(repeats):
     t0 = time.perf_counter()
     c = vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1)
     times.append(time.perf_counter() - t0)
+    dep.append(c.info.get("seconds_deposition", float("nan")))
+    cal.append(c.info.get("seconds_calibration", float("nan")))
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 if out:
     c.save(out)
 print("RESULT " + json.dumps(dict(seconds=statistics.median(times), warmup=warm,
+                                  deposition=statistics.median(dep),
+                                  calibration=statistics.median(cal),
                                   n_placed=int(c.n), base_kib=base, peak_kib=peak)))
 """
 
@@ -68,12 +77,13 @@ print("RESULT " + json.dumps(dict(seconds=statistics.median(times), warmup=warm,
 def settings(quick: bool) -> dict:
     if tiny():
         return dict(pack=(200, 400), million=False, voxels=(32, 64), lpr=(200, 400),
-                    exact=(200, 400), vox_n=400)
+                    exact=(200, 400), vox_n=400, lpr_steps=2)
     if quick:
         return dict(pack=(1000, 3000, 10000), million=False, voxels=(64, 128, 256),
-                    lpr=(1000, 3000, 10000), exact=(1000, 3000, 10000), vox_n=10000)
-    return dict(pack=(1000, 10000, 100000), million=True, voxels=(64, 128, 256, 512),
-                lpr=(1000, 10000, 100000), exact=(1000, 10000, 100000), vox_n=10000)
+                    lpr=(1000, 3000), exact=(1000, 3000, 10000), vox_n=10000, lpr_steps=2)
+    return dict(pack=(1000, 3000, 10000, 100000), million=True, voxels=(64, 128, 256, 512),
+                lpr=(1000, 3000, 10000, 100000), exact=(1000, 3000, 10000, 100000),
+                vox_n=10000, lpr_steps=3)
 
 
 def pack_child(n: int, out: str | None, repeats: int) -> dict:
@@ -97,15 +107,19 @@ def exponent(sizes, seconds) -> float:
 
 def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
     rows, compacts = [], {}
-    sizes, secs = [], []
+    sizes, secs, deps = [], [], []
     for n in cfg["pack"]:
         path = tmp / f"pack_{n}.npz"
         r = pack_child(n, str(path), repeats=3 if n <= 3000 else 1)
         compacts[n] = path
         sizes.append(n)
         secs.append(r["seconds"])
+        deps.append(r["deposition"])
         rows.append(dict(name=f"pack time n={n}", value=r["seconds"], unit="s", stage="pack",
-                         size=n, n_placed=r["n_placed"], summary=False))
+                         size=n, n_placed=r["n_placed"], calibration_s=r["calibration"],
+                         deposition_s=r["deposition"], summary=False))
+        rows.append(dict(name=f"pack deposition time n={n}", value=r["deposition"], unit="s",
+                         stage="pack deposition", size=n, summary=False))
         rows.append(dict(name=f"pack peak RSS n={n}", value=r["peak_kib"] / 1024, unit="MiB",
                          stage="pack memory", size=n, increase_mib=(r["peak_kib"] - r["base_kib"])
                          / 1024, memory_method="ru_maxrss of the child (RUSAGE_SELF at exit)",
@@ -120,6 +134,7 @@ def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
             r = pack_child(n_big, None, repeats=1)
             sizes.append(n_big)
             secs.append(r["seconds"])
+            deps.append(r["deposition"])
             rows.append(dict(name=f"pack time n={n_big}", value=r["seconds"], unit="s",
                              stage="pack", size=n_big, n_placed=r["n_placed"], summary=False))
             rows.append(dict(name=f"pack peak RSS n={n_big}", value=r["peak_kib"] / 1024,
@@ -131,9 +146,12 @@ def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
                              note=f"predicted from n={sizes[-1]} at {per * 1e6:.0f} us/particle"
                              f" > budget {MILLION_BUDGET:.0f} s"))
     p = exponent(sizes, secs)
-    rows.append(dict(name="fitted exponent: pack time ~ n^p", value=p, unit="", stage="pack",
-                     target="p <= 1.2 (local neighbour search)", passed=bool(p <= 1.2),
-                     sizes=" ".join(map(str, sizes))))
+    rows.append(dict(name="fitted exponent: pack time ~ n^p (total, calibration included)",
+                     value=p, unit="", stage="pack", sizes=" ".join(map(str, sizes))))
+    p = exponent(sizes, deps)
+    rows.append(dict(name="fitted exponent: pack deposition time ~ n^p", value=p, unit="",
+                     stage="pack deposition", target="p <= 1.2 (local neighbour search)",
+                     passed=bool(p <= 1.2), sizes=" ".join(map(str, sizes))))
     mem = [r for r in rows if r.get("stage") == "pack memory"]
     pm = exponent([r["size"] for r in mem], [max(r["increase_mib"], 1e-3) for r in mem])
     rows.append(dict(name="fitted exponent: pack peak-RSS increase ~ n^p", value=pm, unit="",
@@ -172,9 +190,17 @@ def bench_lpr(cfg, compacts) -> list[dict]:
     rows, sizes, secs = [], [], []
     for n in cfg["lpr"]:
         c = vs.Compact.load(compacts[n])
-        run = vs.sinter_lpr(c, lazy=True, max_steps=3, measure="mc", n_points=1000, rng=0)
+        if len(sizes) >= 2:
+            pred = secs[-1] * (c.n / sizes[-1]) ** exponent(sizes[-2:], secs[-2:])
+            if pred * cfg["lpr_steps"] > LPR_BUDGET:
+                rows.append(dict(name=f"LPR step n={c.n} skipped (predicted time)", value=pred,
+                                 unit="s", note=f"{cfg['lpr_steps']} steps predicted above "
+                                 f"{LPR_BUDGET:.0f} s from the last two sizes"))
+                continue
+        run = vs.sinter_lpr(c, lazy=True, max_steps=cfg["lpr_steps"], measure="mc",
+                            n_points=1000, rng=0)
         steps = []
-        for _ in range(3):
+        for _ in range(cfg["lpr_steps"]):
             t0 = time.perf_counter()
             with warnings.catch_warnings():  # small boxes: the outer boundary nears the RVE
                 warnings.simplefilter("ignore", LPRBoundaryWarning)
@@ -224,7 +250,7 @@ def plot(rows, path: Path) -> None:
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 8))
     panels = [
-        (axes[0, 0], ("pack",), "particles requested n", "seconds"),
+        (axes[0, 0], ("pack", "pack deposition"), "particles requested n", "seconds"),
         (axes[0, 1], ("voxelize solid", "voxelize labels"), "voxels N^3", "seconds"),
         (axes[1, 0], ("lpr",), "particles n", "seconds per LPR step"),
         (axes[1, 1], ("exact",), "particles n", "seconds (exact measures)"),
