@@ -24,7 +24,8 @@ V_V^S used to solve for the targets (``vv_method``):
   few times per target (exact: Newton with the exact slope, typically 2-4 evaluations).
 
 The lattice is a sampling estimate: the 1e-4 tolerance then holds for the lattice's own V_V^S,
-whose error against the exact value is a few 1e-4 (measured in benchmarks/bench_isotropic.py).
+whose error against the exact value is up to ~2e-3 with 2**18 points (binomial standard error
+~1e-3; measured in benchmarks/bench_isotropic.py): use it only where voxsinter.exact is missing.
 
 Each returned Compact's ``info["sintering"]`` records the model, the scale or shrinkage, the
 target, the V_V^S reached and the source used to measure it.
