@@ -34,6 +34,16 @@ def timed(fn, *args, repeats=3, warmup=True, **kwargs):
     return (statistics.median(times) if times else first), first, result
 
 
+def repeat_times(fn, *args, repeats=5, **kwargs):
+    """(list of seconds of ``repeats`` calls, last result); no warm-up (call ``timed`` first)."""
+    times, result = [], None
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        result = fn(*args, **kwargs)
+        times.append(time.perf_counter() - t0)
+    return times, result
+
+
 def write_csv(name: str, rows: list[dict]) -> Path:
     """Write rows to benchmarks/results/<name>.csv (columns = union of keys, in order)."""
     RESULTS.mkdir(parents=True, exist_ok=True)

@@ -16,14 +16,16 @@ Estimators: voxels at N = 64, 128, 256, 512 (``--quick``: up to 128), rendered w
 directions (time = render + measure); sphere ``mc`` and ``qmc`` at 10^4 .. 10^8 points (quick:
 up to 10^6; a series stops once a run takes more than 60 s, or when the next run is predicted to
 take more than 180 s); and ``exact`` (on ``sc`` compared with the closed form, on the other
-scenes it *is* the reference: error 0, drawn at the plot floor). The error is the relative error
-|estimate - reference| / |reference|; for mc / qmc it is one draw (seed 0), so it scatters about
-the reported standard error, which is written beside it.
+scenes it *is* the reference: error 0, drawn a decade below the smallest non-zero error). The
+error is the relative error |estimate - reference| / |reference|; for mc / qmc it is one draw
+(seed 0), so it scatters about the reported standard error, which is written beside it.
 
 Each (scene, quantity) gets its Pareto front: the estimators that no other estimator beats in
 both time and error (column ``pareto`` of the CSV, black step line on the plots).
 Writes benchmarks/results/error_vs_time.csv and error_vs_time_<scene>.png (4 log-log panels).
-Times are medians of repeats after a warm-up (numba compile / cache-load time reported apart);
+Times are medians of repeats (9 for runs under 0.2 s) after a warm-up (numba compile /
+cache-load time reported apart); the minimum is in ``seconds_min``: on a loaded machine the
+parallel numba kernels of millisecond runs scatter by 10-100x between repeats;
 ``VOXSINTER_BENCH_TINY=1`` shrinks everything to a few seconds (smoke test).
 """
 
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import sys
 import time
 import warnings
@@ -40,13 +43,13 @@ HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:
     sys.path.insert(0, str(HERE.parent))
 
-from benchmarks._common import RESULTS, timed, tiny, write_csv  # noqa: E402
+from benchmarks._common import RESULTS, repeat_times, tiny, write_csv  # noqa: E402
 
 QUANTITIES = ("vv", "sv_sv", "sv_ss", "sss")
 LABELS = {"vv": "V_V^S", "sv_sv": "S_V^SV", "sv_ss": "S_V^SS", "sss": "Sbar_SS"}
 RUN_LIMIT = 60.0  # a series stops after a run longer than this (s)
 PREDICT_LIMIT = 180.0  # ... or when the next run is predicted to take longer than this (s)
-FLOOR = 1e-17  # where zero errors are drawn on the log plots
+FLOOR = 1e-17  # where zero errors are drawn when a panel has no non-zero error
 
 
 def settings(quick: bool) -> dict:
@@ -128,7 +131,15 @@ def warm_up() -> list[dict]:
 
 
 def _repeats(seconds: float) -> int:
-    return 5 if seconds < 0.2 else 3 if seconds < 2.0 else 1
+    return 9 if seconds < 0.2 else 3 if seconds < 2.0 else 1
+
+
+def _time(fn):
+    """(median seconds, min seconds, result): one call, then repeats when it is short."""
+    times, res = repeat_times(fn, repeats=1)
+    if _repeats(times[0]) > 1:
+        times, res = repeat_times(fn, repeats=_repeats(times[0]))
+    return statistics.median(times), min(times), res
 
 
 def run_voxels(compact, sizes) -> list[tuple[str, str, int, float, object]]:
@@ -146,9 +157,7 @@ def run_voxels(compact, sizes) -> list[tuple[str, str, int, float, object]]:
         def render(n=n):
             return vs.voxelize(compact, n, labels=True)
 
-        t_r, _, img = timed(render, repeats=1, warmup=False)
-        if _repeats(t_r) > 1:
-            t_r, _, img = timed(render, repeats=_repeats(t_r), warmup=False)
+        t_r, m_r, img = _time(render)
         spacing = tuple(side[::-1] / n)  # image axes (z, y, x)
         for d in (3, 13):
             def meas(d=d, img=img, spacing=spacing):
@@ -156,10 +165,8 @@ def run_voxels(compact, sizes) -> list[tuple[str, str, int, float, object]]:
                     warnings.simplefilter("ignore")  # under-resolution warnings at small N
                     return vs.image_measures(img, spacing=spacing, directions=d)
 
-            t_m, _, m = timed(meas, repeats=1, warmup=False)
-            if _repeats(t_m) > 1:
-                t_m, _, m = timed(meas, repeats=_repeats(t_m), warmup=False)
-            out.append((f"voxels d={d}", f"voxels {n}^3 d={d}", n, t_r + t_m, m))
+            t_m, m_m, m = _time(meas)
+            out.append((f"voxels d={d}", f"voxels {n}^3 d={d}", n, t_r + t_m, m, m_r + m_m))
         del img
     return out
 
@@ -180,10 +187,8 @@ def run_points(compact, method, counts) -> tuple[list, list[dict]]:
         def run(n=n):
             return vs.sphere_measures(compact, method=method, n_points=int(n), rng=0)
 
-        t, _, m = timed(run, repeats=1, warmup=False)
-        if _repeats(t) > 1:  # same seed: the repeats give the same estimate, only time varies
-            t, _, m = timed(run, repeats=_repeats(t), warmup=False)
-        out.append((method, f"{method} {n:.0e}", n, t, m))
+        t, tmin, m = _time(run)  # same seed: repeats give the same estimate, only time varies
+        out.append((method, f"{method} {n:.0e}", n, t, m, tmin))
         last = (n, t)
     return out, skipped
 
@@ -203,7 +208,7 @@ def pareto(points: list[tuple[float, float]]) -> list[bool]:
 def error_rows(scene, ref, results, exact_is_reference: bool) -> list[dict]:
     refv = _values(ref)
     rows = []
-    for family, label, size, seconds, m in results:
+    for family, label, size, seconds, m, tmin in results:
         est, se = _values(m), _ses(m)
         for q in QUANTITIES:
             if refv[q] == 0:
@@ -217,7 +222,8 @@ def error_rows(scene, ref, results, exact_is_reference: bool) -> list[dict]:
             rows.append(dict(
                 name=f"{scene}: {label} {q} error", value=float(err), unit="relative",
                 scene=scene, quantity=q, estimator=label, family=family, size=size,
-                seconds=float(seconds), estimate=est[q], reference=refv[q],
+                seconds=float(seconds), seconds_min=float(tmin), estimate=est[q],
+                reference=refv[q],
                 reported_rel_se=float(rse), pareto=False, summary=False,
             ))
     for q in QUANTITIES:
@@ -232,34 +238,38 @@ def plot(scene: str, rows: list[dict], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     styles = {"voxels d=3": ("tab:blue", "s"), "voxels d=13": ("tab:cyan", "D"),
               "mc": ("tab:red", "o"), "qmc": ("tab:green", "^"), "exact": ("tab:purple", "*")}
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
     for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
         sel = [r for r in rows if r["quantity"] == q]
+        nonzero = [r["value"] for r in sel if r["value"] > 0]
+        floor = 10.0 ** (math.floor(math.log10(min(nonzero))) - 1) if nonzero else FLOOR
         for fam, (col, mk) in styles.items():
             fr = [r for r in sel if r["family"] == fam]
             if not fr:
                 continue
             t = [r["seconds"] for r in fr]
-            e = [max(r["value"], FLOOR) for r in fr]
+            e = [max(r["value"], floor) for r in fr]
             lab = fam if fam != "exact" or any(r["value"] > 0 for r in fr) else \
                 "exact (= reference, drawn at floor)"
             ax.loglog(t, e, marker=mk, color=col, ls="-" if len(fr) > 1 else "none",
                       label=lab, ms=8 if fam == "exact" else 5)
             if fam in ("mc", "qmc"):
-                ax.loglog(t, [max(r["reported_rel_se"], FLOOR) for r in fr], color=col,
+                ax.loglog(t, [max(r["reported_rel_se"], floor) for r in fr], color=col,
                           ls=":", lw=1)
         front = sorted((r for r in sel if r["pareto"]), key=lambda r: r["seconds"])
         if front:
             ft = [r["seconds"] for r in front]
-            fe = [max(r["value"], FLOOR) for r in front]
+            fe = [max(r["value"], floor) for r in front]
             ax.step(ft, fe, where="post", color="k", lw=1.2, alpha=0.6, label="Pareto front")
             for r in front:
-                ax.annotate(r["estimator"], (r["seconds"], max(r["value"], FLOOR)),
+                ax.annotate(r["estimator"], (r["seconds"], max(r["value"], floor)),
                             fontsize=6, xytext=(3, 3), textcoords="offset points")
-        ax.set_xlabel("seconds (render + measure for voxels)")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("seconds (median; render + measure for voxels)")
         ax.set_ylabel(f"relative error of {LABELS[q]}")
         ax.set_title(f"{scene}: {LABELS[q]}")
         ax.grid(True, which="both", alpha=0.3)
@@ -284,9 +294,8 @@ def main(quick: bool = False) -> list[dict]:
             res, skipped = run_points(compact, method, cfg["points"])
             results += res
             rows += skipped
-        t, _, m = timed(lambda c=compact: vs.sphere_measures(c, method="exact"), repeats=3,
-                        warmup=False)
-        results.append(("exact", "exact", 0, t, m))
+        t, tmin, m = _time(lambda c=compact: vs.sphere_measures(c, method="exact"))
+        results.append(("exact", "exact", 0, t, m, tmin))
         er = error_rows(scene, ref, results, exact_is_reference=scene != "sc")
         detail += er
         for q in QUANTITIES:
