@@ -102,3 +102,47 @@ def solid_per_plane(img):
                     c += 1
         out[k] = c
     return out
+
+
+@njit(cache=True, parallel=True)
+def count_direction_block(ext, o0, o1, o2, n0, n1, n2, dz, dy, dx):
+    """:func:`count_direction` for one block of a larger image, given with its halo.
+
+    ``ext`` is the block widened by one voxel on every side where the image goes on (clipped at
+    the image's faces); the block itself is ext[o0:o0+n0, o1:o1+n1, o2:o2+n2]. Counts the pairs
+    (p, p + (dz, dy, dx)) whose first voxel p lies in the block and whose second lies in ``ext``
+    (with |steps| <= 1 that is: inside the image), so every pair of the image is counted by
+    exactly one block. Returns three (n0, n1) int64 arrays (rows of the block), as
+    :func:`count_direction`.
+    """
+    nze, nye, nxe = ext.shape
+    sv = np.zeros((n0, n1), np.int64)
+    ss = np.zeros((n0, n1), np.int64)
+    npair = np.zeros((n0, n1), np.int64)
+    ia = max(o2, -dx)
+    ib = min(o2 + n2, nxe - dx)
+    if ib <= ia:
+        return sv, ss, npair
+    for kk in prange(n0):
+        k = o0 + kk
+        k2 = k + dz
+        if k2 < 0 or k2 >= nze:
+            continue
+        for jj in range(n1):
+            j = o1 + jj
+            j2 = j + dy
+            if j2 < 0 or j2 >= nye:
+                continue
+            nsv = 0
+            nss = 0
+            for i in range(ia, ib):
+                a = ext[k, j, i]
+                b = ext[k2, j2, i + dx]
+                za = a == 0
+                zb = b == 0
+                nsv += za != zb
+                nss += (not za) and (not zb) and a != b
+            sv[kk, jj] = nsv
+            ss[kk, jj] = nss
+            npair[kk, jj] = ib - ia
+    return sv, ss, npair

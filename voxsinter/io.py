@@ -28,10 +28,13 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
     ----------
     path : str or Path
         Target file (written atomically: a crash never leaves a truncated file under this name).
-    image : (P, M, N) or (M, N) ndarray
+    image : (P, M, N) or (M, N) ndarray, or (P, M, N) dask.array.Array
         bool solid (written as uint8 0/255), non-negative integer labels (uint8/uint16 kept,
         larger types as uint16 when the maximum is below 65536, else uint32), or float grey
-        levels (written as float32). Axes (z, y, x).
+        levels (written as float32). Axes (z, y, x). A dask array (e.g. from
+        ``voxelize(..., chunks=...)`` or ``read_zarr``) is written page by page, one z-slab of
+        its chunks computed at a time, so the stack need not fit in memory (labels and grey
+        levels take one extra pass for their range).
     spacing : float or sequence, optional
         Voxel size per axis in image order (z, y, x) (2-D: (y, x)); default 1.
     unit : str
@@ -61,7 +64,8 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
     """
     import tifffile
 
-    arr = np.asarray(image)
+    lazy = type(image).__module__.startswith("dask.") and hasattr(image, "chunks")
+    arr = image if lazy else np.asarray(image)
     if arr.ndim not in (2, 3):
         raise ValueError(f"image must be 2-D (y, x) or 3-D (z, y, x), got shape {arr.shape}")
     if arr.size == 0:
@@ -69,32 +73,64 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
     sp = as_spacing(spacing, arr.ndim)
     if not isinstance(unit, str) or not unit or any(c in unit for c in "\n\r="):
         raise ValueError(f"unit must be a non-empty one-line string without '=', got {unit!r}")
+    if lazy and arr.ndim != 3:
+        arr = arr.compute()
+        lazy = False
     if arr.dtype == np.bool_:
-        data, kind = arr.astype(np.uint8) * np.uint8(255), "bool"
+        kind, out_dtype = "bool", np.dtype(np.uint8)
+
+        def convert(a):
+            return a.astype(np.uint8) * np.uint8(255)
+
     elif np.issubdtype(arr.dtype, np.integer):
-        lo, hi = int(arr.min()), int(arr.max())
+        if lazy:
+            import dask
+
+            lo, hi = (int(v) for v in dask.compute(arr.min(), arr.max()))
+        else:
+            lo, hi = int(arr.min()), int(arr.max())
         if lo < 0:
             raise ValueError(f"image labels must be >= 0 to be written, got a minimum of {lo}")
         if hi >= 2**32:
             raise ValueError(f"image labels must be < 2**32 to be written, got {hi}")
         if arr.dtype in (np.uint8, np.uint16):
-            data = arr
+            out_dtype = arr.dtype
         else:
-            data = arr.astype(np.uint16 if hi < 65536 else np.uint32)
+            out_dtype = np.dtype(np.uint16 if hi < 65536 else np.uint32)
         kind = "labels"
+
+        def convert(a):
+            return a.astype(out_dtype, copy=False)
+
     elif np.issubdtype(arr.dtype, np.floating):
-        if not np.all(np.isfinite(arr)):
+        finite = bool(arr.map_blocks(np.isfinite).all().compute()) if lazy else bool(
+            np.all(np.isfinite(arr))
+        )
+        if not finite:
             raise ValueError("image must be finite (no NaN or inf) to be written")
-        data, kind = arr.astype(np.float32), "grey"
+        kind, out_dtype = "grey", np.dtype(np.float32)
+
+        def convert(a):
+            return a.astype(np.float32)
+
     else:
         raise TypeError(f"image must be bool, integer or float, got dtype {arr.dtype}")
-    data = np.ascontiguousarray(data)
-    axes = "ZYX" if data.ndim == 3 else "YX"
+    if lazy:
+        # larger than memory: z-slab by z-slab (one row of dask chunks at a time), page by page
+        from voxsinter.chunked import tiff_pages
+
+        data = tiff_pages(arr, out_dtype, convert)
+        extra = {"shape": tuple(arr.shape), "dtype": out_dtype}
+    else:
+        data = np.ascontiguousarray(convert(arr))
+        extra = {}
+    ndim = arr.ndim
+    axes = "ZYX" if ndim == 3 else "YX"
     sy, sx = float(sp[-2]), float(sp[-1])
     exact = json.dumps([float(s) for s in sp])
     path = Path(path)
     with atomic_path(path, suffix=path.suffix or ".tif") as tmp:
-        if data.dtype == np.uint32:
+        if out_dtype == np.uint32:
             meta = {"axes": axes, "spacing": [float(s) for s in sp], "unit": unit, _MARK: kind}
             tifffile.imwrite(
                 tmp,
@@ -103,10 +139,11 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
                 photometric="minisblack",
                 metadata=meta,
                 resolution=(1.0 / sx, 1.0 / sy),
+                **extra,
             )
         else:
             meta = {"axes": axes, "unit": unit, _MARK: kind, "voxsinter_spacing": exact}
-            if data.ndim == 3:
+            if ndim == 3:
                 meta["spacing"] = float(sp[0])
             tifffile.imwrite(
                 tmp,
@@ -115,6 +152,7 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
                 photometric="minisblack",
                 metadata=meta,
                 resolution=(1.0 / sx, 1.0 / sy),
+                **extra,
             )
     return path
 

@@ -59,7 +59,9 @@ def voxelize(
     labels: bool = False,
     supersample: int = 1,
     progress: bool = False,
-) -> np.ndarray:
+    chunks=None,
+    client=None,
+):
     """Sample the spheres of ``compact`` on a grid of voxel centres.
 
     Parameters
@@ -76,10 +78,18 @@ def voxelize(
         spaced sub-points of each voxel that lie inside a sphere (``labels`` must be False).
     progress : bool
         Show a progress bar over z-planes (the planes are then rendered in slabs of 16).
+    chunks : int, (cz, cy, cx), dask-style chunks or "auto", optional
+        Return a lazy ``dask.array`` of that chunking instead of an in-memory array (see
+        :func:`voxsinter.chunked.voxelize_chunked`; needs the ``dask`` extra). Its voxels are
+        bit for bit those of the in-memory image. ``supersample`` must be 1 and ``progress``
+        False.
+    client : dask.distributed.Client, optional
+        With ``chunks``: the cluster to broadcast the sphere data to (default: dask's default
+        client when one exists, else the data is one task of the graph).
 
     Returns
     -------
-    (nz, ny, nx) ndarray
+    (nz, ny, nx) ndarray or dask.array.Array
         bool, int32 or float32 (see above). Axes are (z, y, x).
 
     Notes
@@ -118,6 +128,17 @@ def voxelize(
     nvox = shp[0] * shp[1] * shp[2]
     if labels and compact.n >= 2**31 - 1:
         raise ValueError(f"labels=True supports up to 2**31 - 2 spheres, got {compact.n}")
+    if chunks is not None:
+        if ss > 1:
+            raise ValueError("chunks= supports supersample=1 only (bool or label images)")
+        if progress:
+            raise ValueError("chunks= returns a lazy array: use dask's diagnostics, not progress")
+        from voxsinter.chunked import voxelize_chunked
+
+        return voxelize_chunked(compact, shp, window=w, labels=labels, chunks=chunks, client=client)
+    elif client is not None:
+        raise ValueError("client= needs chunks= (the in-memory path does not use dask)")
+
     itemsize = 4 if (labels or ss > 1) else 1
     check_memory(nvox * itemsize, "shape", what=f"{shp[0]}x{shp[1]}x{shp[2]} voxel image")
     if ss > 1:
@@ -132,6 +153,7 @@ def voxelize(
     size = w[1] - w[0]
     h = np.array([size[0] / shp[2], size[1] / shp[1], size[2] / shp[0]])  # (hx, hy, hz)
     shape_arr = np.array(shp, dtype=np.int64)
+    off = np.zeros(3, np.int64)
 
     if ss > 1:
         indptr, sph = K.plane_lists(cz, radii, lo[2], h[2] / ss, shp[0] * ss)
@@ -149,14 +171,14 @@ def voxelize(
 
             def run(k0, k1):
                 K.label_kernel(
-                    cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, label_of, k0, k1, out
+                    cx, cy, cz, radii, lo, h, off, shape_arr, indptr, sph, label_of, k0, k1, out
                 )
 
         else:
             out = np.zeros(shp, np.bool_)
 
             def run(k0, k1):
-                K.solid_kernel(cx, cy, cz, radii, lo, h, shape_arr, indptr, sph, k0, k1, out)
+                K.solid_kernel(cx, cy, cz, radii, lo, h, off, shape_arr, indptr, sph, k0, k1, out)
 
     if not progress:
         run(0, shp[0])

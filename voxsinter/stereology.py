@@ -204,8 +204,11 @@ def _point_count(img3, gaxis):
 
     if gaxis != 0:
         img3 = np.ascontiguousarray(np.moveaxis(img3, gaxis, 0))
-    per_plane = K.solid_per_plane(img3)
-    n_total = img3.size
+    return _point_from_planes(K.solid_per_plane(img3), img3.size)
+
+
+def _point_from_planes(per_plane, n_total):
+    """V_V and its standard error from the solid count of each plane (int64 (nplanes,))."""
     vv = per_plane.sum() / n_total
     den = np.full(per_plane.shape, n_total // per_plane.size)
     return float(vv), _ratio_se(per_plane, den)
@@ -215,14 +218,8 @@ def _lattice_counts(img3, steps, spacing3):
     """Per-direction P_L of both kinds with standard errors; returns arrays (m,)."""
     from voxsinter import _stereology_kernels as K
 
-    m = len(steps)
-    pl_sv = np.zeros(m)
-    pl_ss = np.zeros(m)
-    se_sv = np.zeros(m)
-    se_ss = np.zeros(m)
-    n_pairs = 0
-    for d, st in enumerate(steps):
-        length = float(np.linalg.norm(st * spacing3))
+    grouped = []
+    for st in steps:
         im, stp = img3, st
         if img3.shape[0] == 1 and st[0] == 0 and st[2] == 0:
             # lines along y of a 2-D image: count them as rows of the transposed image so that
@@ -231,11 +228,27 @@ def _lattice_counts(img3, steps, spacing3):
         gaxis = _group_axis(stp, im.shape)
         sv, ss, npair = K.count_direction(im, int(stp[0]), int(stp[1]), int(stp[2]))
         other = 1 - gaxis
-        sv, ss, npair = sv.sum(axis=other), ss.sum(axis=other), npair.sum(axis=other)
+        grouped.append((sv.sum(axis=other), ss.sum(axis=other), npair.sum(axis=other)))
+    return _lattice_from_groups(grouped, img3.shape, steps, spacing3)
+
+
+def _lattice_from_groups(grouped, shape, steps, spacing3):
+    """P_L per direction and its standard error from the per-group integer counts
+    ``grouped[d] = (sv, ss, npair)`` (1-D, one entry per plane of lines; see `_group_axis`).
+    Shared by the in-memory and the chunked (dask) paths, so both give the same floats."""
+    m = len(steps)
+    pl_sv = np.zeros(m)
+    pl_ss = np.zeros(m)
+    se_sv = np.zeros(m)
+    se_ss = np.zeros(m)
+    n_pairs = 0
+    for d, st in enumerate(steps):
+        length = float(np.linalg.norm(st * spacing3))
+        sv, ss, npair = grouped[d]
         tot = npair.sum()
         if tot == 0:
             raise ValueError(
-                f"image of shape {img3.shape} is too small for test lines of step {st.tolist()}"
+                f"image of shape {tuple(shape)} is too small for test lines of step {st.tolist()}"
                 " (a single plane? use section_measures)"
             )
         n_pairs += int(tot)
@@ -270,15 +283,23 @@ def _warn_resolution(vv, sv_sv, spacing, what, stacklevel=3):
         )
 
 
+def _is_dask(image) -> bool:
+    """True for a dask array (checked without importing dask)."""
+    return type(image).__module__.startswith("dask.") and hasattr(image, "chunks")
+
+
 def image_measures(
-    image, /, *, spacing=None, directions=3, rng=None, n_lines: int = 20_000
+    image, /, *, spacing=None, directions=3, rng=None, n_lines: int = 20_000, client=None
 ) -> Measures:
     """V_V^S, S_V^SV and S_V^SS of a 3-D image by point counts and lattice test lines.
 
     Parameters
     ----------
-    image : (P, M, N) ndarray
+    image : (P, M, N) ndarray or dask.array.Array
         bool (True = solid) or integer labels (0 = void, k > 0 = grain k). Axes (z, y, x).
+        A dask array (from ``voxelize(..., chunks=...)`` or :func:`voxsinter.read_zarr`) is
+        measured block by block (:func:`voxsinter.chunked.image_measures_chunked`) with the
+        same result, float for float, as the in-memory path.
     spacing : float or (3,) array_like, optional
         Voxel size per axis in image order (z, y, x); default 1 (results per voxel length).
     directions : {3, 13, "iur"}
@@ -288,6 +309,9 @@ def image_measures(
         Only used by ``directions="iur"``.
     n_lines : int
         Number of random lines for ``"iur"`` (ignored otherwise).
+    client : dask.distributed.Client, optional
+        For a dask ``image`` only: the cluster that computes the blocks (default: dask's
+        default scheduler, i.e. a default client when one exists, else local threads).
 
     Returns
     -------
@@ -370,6 +394,15 @@ def image_measures(
     """
     from voxsinter import _stereology_kernels as K
 
+    if _is_dask(image):
+        from voxsinter.chunked import image_measures_chunked
+
+        return image_measures_chunked(
+            image, spacing=spacing, directions=directions, rng=rng, n_lines=n_lines,
+            client=client,
+        )
+    if client is not None:
+        raise ValueError("client= is for dask array images; this image is in memory")
     img, is_labels = _prepare(image, 3)
     sp = as_spacing(spacing, 3)
     vv, vv_err = _point_count(img, 0)

@@ -558,8 +558,10 @@ def tessellate_sections(
 
     Parameters
     ----------
-    solid : (P, M, N) array_like of bool
-        Solid image (z, y, x), True = solid (an integer label image: 0 = void).
+    solid : (P, M, N) array_like of bool, or dask.array.Array
+        Solid image (z, y, x), True = solid (an integer label image: 0 = void). Of a dask array
+        only the needed planes are computed (one pass per axis) and tessellated as in memory:
+        the same cells.
     every : int
         Distance between planes in voxels; planes at every//2, every//2 + every, ... on each axis
         (64 planes per axis for N = 512 and every = 8).
@@ -596,7 +598,8 @@ def tessellate_sections(
     >>> cells.n, cells.ca.tolist(), cells.sections[cells.section].tolist()
     (3, [256.0, 256.0, 256.0], [[0, 6], [1, 6], [2, 6]])
     """
-    arr = np.asarray(solid)
+    lazy = type(solid).__module__.startswith("dask.") and hasattr(solid, "chunks")
+    arr = solid if lazy else np.asarray(solid)
     if arr.ndim != 3:
         hint = " (use tessellate for a 2-D section)" if arr.ndim == 2 else ""
         raise ValueError(f"solid must be a 3-D image, got shape {arr.shape}{hint}")
@@ -622,13 +625,23 @@ def tessellate_sections(
     structure = _structure(connectivity)
 
     jobs = [(a, int(k)) for a in axes for k in _plane_indices(arr.shape[a], every)]
+    if lazy:
+        # a dask array: compute only the planes needed, one axis at a time in one pass (blocks
+        # shared by several planes are computed once); each plane then as in memory
+        import dask
+
+        planes = {}
+        for a in axes:
+            ks = [k for b, k in jobs if b == a]
+            got = dask.compute(*(np.take(arr, k, axis=a) != 0 for k in ks))
+            planes.update({(a, k): np.asarray(p) for k, p in zip(ks, got)})
     ca, pa, edge, lab, sec, sa = [], [], [], [], [], []
     areas = np.empty(len(jobs))
     has_pores = np.zeros(len(jobs), bool)
     total_ca = total_pa = 0.0
     n_total = n_edge = 0
     for s, (a, k) in enumerate(progress_bar(jobs, desc="sections", enabled=progress)):
-        plane = np.take(arr, k, axis=a)
+        plane = planes.pop((a, k)) if lazy else np.take(arr, k, axis=a)
         plane = plane if plane.dtype == np.bool_ else plane != 0
         plane = np.ascontiguousarray(plane)
         sp = np.delete(spacing3, a)
