@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import math
 import os
 import sys
@@ -62,7 +63,13 @@ def _rve(quick: bool):
     """The 14,301-sphere green RVE (packed once, cached) and a note on how it was made."""
     if tiny():
         return _stand_in(2000), "Boolean-model stand-in, 2000 spheres (VOXSINTER_BENCH_TINY)"
-    cache = Path(tempfile.gettempdir()) / f"voxsinter-bench-spheres-rve-{N_RVE}-{SEED}.npz"
+    try:  # the cache is keyed by the packing code, so a changed packer packs afresh
+        import voxsinter.packing as packing
+
+        key = hashlib.sha1(Path(packing.__file__).read_bytes()).hexdigest()[:10]
+    except ImportError:
+        key = "none"
+    cache = Path(tempfile.gettempdir()) / f"voxsinter-bench-spheres-rve-{N_RVE}-{SEED}-{key}.npz"
     if cache.exists():
         try:
             return vs.Compact.load(cache), "vs.pack (cached)"
