@@ -28,6 +28,7 @@ import os
 import platform
 import sys
 import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -248,7 +249,8 @@ class _Run:
             with open(csv_path, newline="") as fh:
                 self.rows = [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
         done = {r["step"] for r in self.rows}
-        self.manifest.update({k: v for k, v in old.items() if k in ("packing", "views")})
+        kept = ("packing", "views", "warnings")
+        self.manifest.update({k: v for k, v in old.items() if k in kept})
         self.timer.seconds.update(old.get("timings_s", {}))
         self.say(f"resuming: {len(done)} completed step(s) in {self.out}")
         return done
@@ -420,13 +422,21 @@ class _Run:
             image = self._voxelize(compact, labels=labels)
             solid = image > 0 if labels else image
             spacing = (compact.rve[1] - compact.rve[0])[::-1] / np.array(image.shape)
-            with self.timer("image_measures"):
+            with self.timer("image_measures"), warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", vs.UnderResolvedWarning)
                 m = vs.image_measures(
                     image,
                     spacing=spacing,
                     directions=ms["directions"],
                     rng=self.seeds["voxels"] + k,
                 )
+            for w in caught:  # under-resolution is a finding about this step: keep it, go on
+                if not issubclass(w.category, vs.UnderResolvedWarning):
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+                    continue
+                note = f"step {k} ({spec['label']}): {w.message}"
+                self.manifest.setdefault("warnings", []).append(note)
+                self.say(note)
             _put(row, "voxels", m)
             if math.isnan(reference):
                 reference = m.vv
