@@ -396,9 +396,13 @@ def plot(lpr_rows, geom_detail, path: Path) -> None:
         a1.loglog([r["ratio"] for r in sel], [max(r["value"], 1e-18) if
                                               math.isfinite(r["value"]) else np.nan for r in sel],
                   "o-", label=solver)
+        bad = [r["ratio"] for r in sel if not r["passed"]]
+        if bad:
+            a1.loglog(bad, [1.0] * len(bad), "x", ms=9, mew=2,
+                      color=a1.get_lines()[-1].get_color(), label=f"{solver}: failed / stopped")
     a1.axhline(EQ_BOUND, color="k", ls=":", label="bound")
     a1.set_xlabel("mu_t / mu_n")
-    a1.set_ylabel("equilibrium residual (relative)")
+    a1.set_ylabel("equilibrium residual (relative; x at 1 = no solution)")
     a1.set_title("LPR: net force / moment on free particles")
     a1.legend(fontsize=8)
     for regime in ("tangency", "containment, outside", "containment, inside"):
