@@ -110,7 +110,8 @@ def write_compact_view(
             cloud = pv.PolyData(centers)
             cloud["diameter"] = 2 * radii
             cloud[color_by] = scalars
-            res = 10 if len(radii) > 20000 else 16
+            # software rendering: keep the triangle count near a million whatever the count
+            res = 6 if len(radii) > 20000 else 8 if len(radii) > 3000 else 16
             glyphs = cloud.glyph(
                 geom=pv.Sphere(radius=0.5, theta_resolution=res, phi_resolution=res),
                 scale="diameter",
@@ -125,7 +126,7 @@ def write_compact_view(
                 scalar_bar_args={"title": color_by},
             )
             p.add_mesh(pv.Box(bounds=_bounds(compact.rve)), style="wireframe", color="black")
-            p.camera_position = "iso"
+            _camera(p)
             p.screenshot(str(tmp))
             p.close()
         else:
@@ -160,7 +161,7 @@ def write_voxel_view(solid: np.ndarray, path, *, window=None, size=(900, 800), b
             p = pv.Plotter(off_screen=True, window_size=size)
             p.add_mesh(surf, color="#c8b08a", smooth_shading=True)
             p.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
-            p.camera_position = "iso"
+            _camera(p)
             p.screenshot(str(tmp))
             p.close()
         else:
@@ -225,12 +226,19 @@ def write_slices_view(
                 below_color="black",
             )
             p.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
-            p.camera_position = "iso"
+            _camera(p)
             p.screenshot(str(tmp))
             p.close()
         else:
             _matplotlib_slices(shuffled, tmp)
     return backend
+
+
+def _camera(plotter):
+    """An isometric view turned a little, so the cut-away octant reads as a notch, not a cube."""
+    plotter.camera_position = "iso"
+    plotter.camera.azimuth = 25
+    plotter.camera.elevation = 12
 
 
 def _pick_backend(backend):
