@@ -275,20 +275,16 @@ def voxelize_chunked(compact, shape, *, window=None, labels=False, chunks="auto"
         shared = dask.delayed(client.scatter(data, broadcast=True, hash=False))
     else:
         shared = dask.delayed(data, pure=True)
-    starts = [np.concatenate([[0], np.cumsum(c)[:-1]]).astype(int) for c in ch]
-    render = dask.delayed(_render_block, pure=True)
-    blocks = []
-    for bz, (z0, nz) in enumerate(zip(starts[0], ch[0])):
-        plane = []
-        for by, (y0, ny) in enumerate(zip(starts[1], ch[1])):
-            row = []
-            for bx, (x0, nx) in enumerate(zip(starts[2], ch[2])):
-                task = render(shared, (bz, by, bx), (int(z0), int(y0), int(x0)),
-                              (nz, ny, nx), bool(labels))
-                row.append(da.from_delayed(task, shape=(nz, ny, nx), dtype=dtype))
-            plane.append(row)
-        blocks.append(plane)
-    return da.block(blocks)
+    token = dask.base.tokenize(cx, cy, cz, radii, idx, lo, h, ch, bool(labels))
+    return da.map_blocks(_render_mapped, shared, labels=bool(labels), chunks=ch, dtype=dtype,
+                         meta=np.empty((0, 0, 0), dtype), name=f"voxelize-{token}")
+
+
+def _render_mapped(data, *, labels, block_info=None):
+    info = block_info[None]
+    off = tuple(int(a) for a, _ in info["array-location"])
+    return _render_block(data, tuple(info["chunk-location"]), off, tuple(info["chunk-shape"]),
+                         labels)
 
 
 # --------------------------------------------------------------------------- measuring
@@ -338,12 +334,13 @@ def image_measures_chunked(
 
     Notes
     -----
-    Each block is read with one voxel more on every side where the image goes on (explicit
-    overlapping slices; the halo). For every lattice step v of the 3 or 13 directions
-    (|components| <= 1) a block counts the pairs (p, p + v) whose first voxel p it owns, so
-    every pair of the image, including those crossing a block face or edge diagonally, is
-    counted exactly once. The counts come back summed into the same planes of lines as the
-    in-memory kernels group them (the standard-error groups), are added up as integers, and
+    Each block is read with one voxel more on every side where the image goes on (the halo;
+    ``dask.array.overlap.overlap(depth=1, boundary="none")``, as ``map_overlap`` does). For
+    every lattice step v of the 3 or 13 directions (|components| <= 1) a block counts the pairs
+    (p, p + v) whose first voxel p it owns, so every pair of the image, including those
+    crossing a block face or edge diagonally, is counted exactly once. The counts come back
+    summed into the same planes of lines as the in-memory kernels group them (the
+    standard-error groups), are added up as integers, and
     go through the same code as the in-memory path: values and standard errors are identical.
     V_V's per-z-plane solid counts are summed the same way.
 
@@ -365,6 +362,7 @@ def image_measures_chunked(
     from voxsinter.measures import Measures
 
     dask = _require("dask")
+    da = _require("dask.array")
     arr = as_image(image, "image", ndim=3)
     if not _is_dask(arr):
         return S.image_measures(np.asarray(arr), spacing=spacing, directions=directions,
@@ -388,17 +386,17 @@ def image_measures_chunked(
     signed = bool(np.issubdtype(arr.dtype, np.signedinteger))
 
     bounds = [np.concatenate([[0], np.cumsum(c)]).astype(int) for c in arr.chunks]
+    # one-voxel halo on every side where the image goes on (dask's overlap, no padding at the
+    # image faces): block (a, b, c) of ``ext`` is block (a, b, c) of the image plus its halo
+    ext = da.overlap.overlap(arr, depth=1, boundary="none").to_delayed()
     measure = dask.delayed(_measure_block, pure=True)
     tasks, where = [], []
-    for z0, z1 in zip(bounds[0][:-1], bounds[0][1:]):
-        for y0, y1 in zip(bounds[1][:-1], bounds[1][1:]):
-            for x0, x1 in zip(bounds[2][:-1], bounds[2][1:]):
-                a = (max(z0 - 1, 0), max(y0 - 1, 0), max(x0 - 1, 0))
-                b = (min(z1 + 1, shape[0]), min(y1 + 1, shape[1]), min(x1 + 1, shape[2]))
-                ext = arr[a[0] : b[0], a[1] : b[1], a[2] : b[2]]
-                origin = (z0 - a[0], y0 - a[1], x0 - a[2])
-                tasks.append(measure(ext, origin, (z1 - z0, y1 - y0, x1 - x0), steps_gaxes,
-                                     signed))
+    for bz, (z0, z1) in enumerate(itertools.pairwise(bounds[0])):
+        for by, (y0, y1) in enumerate(itertools.pairwise(bounds[1])):
+            for bx, (x0, x1) in enumerate(itertools.pairwise(bounds[2])):
+                origin = (int(bz > 0), int(by > 0), int(bx > 0))
+                tasks.append(measure(ext[bz, by, bx], origin, (z1 - z0, y1 - y0, x1 - x0),
+                                     steps_gaxes, signed))
                 where.append((z0, y0))
     results = _compute(tasks, client)
 
