@@ -117,7 +117,7 @@ def write_compact_view(
                 scale="diameter",
                 orient=False,
             )
-            p = pv.Plotter(off_screen=True, window_size=size)
+            p = _plotter(pv, size)
             p.add_mesh(
                 glyphs,
                 scalars=color_by,
@@ -125,10 +125,7 @@ def write_compact_view(
                 smooth_shading=True,
                 scalar_bar_args={"title": color_by},
             )
-            p.add_mesh(pv.Box(bounds=_bounds(compact.rve)), style="wireframe", color="black")
-            _camera(p)
-            p.screenshot(str(tmp))
-            p.close()
+            _finish(p, pv, compact.rve, tmp)
         else:
             _matplotlib_spheres(centers, radii, scalars, compact.rve, tmp, color_by)
     return backend
@@ -158,12 +155,9 @@ def write_voxel_view(solid: np.ndarray, path, *, window=None, size=(900, 800), b
             padded = np.pad(cut, 1).astype(np.float32)
             grid.point_data["solid"] = padded.ravel(order="C")  # x fastest = C order of (z, y, x)
             surf = grid.contour([0.5], scalars="solid")
-            p = pv.Plotter(off_screen=True, window_size=size)
+            p = _plotter(pv, size)
             p.add_mesh(surf, color="#c8b08a", smooth_shading=True)
-            p.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
-            _camera(p)
-            p.screenshot(str(tmp))
-            p.close()
+            _finish(p, pv, window, tmp)
         else:
             _matplotlib_slices(solid, tmp)
     return backend
@@ -216,7 +210,7 @@ def write_slices_view(
                 y=window[0][1] + 0.3 * (window[1][1] - window[0][1]),
                 z=window[0][2] + 0.5 * (window[1][2] - window[0][2]),
             )
-            p = pv.Plotter(off_screen=True, window_size=size)
+            p = _plotter(pv, size)
             p.add_mesh(
                 slices,
                 scalars="grain",
@@ -225,20 +219,25 @@ def write_slices_view(
                 show_scalar_bar=False,
                 below_color="black",
             )
-            p.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
-            _camera(p)
-            p.screenshot(str(tmp))
-            p.close()
+            _finish(p, pv, window, tmp)
         else:
             _matplotlib_slices(shuffled, tmp)
     return backend
 
 
-def _camera(plotter):
-    """An isometric view turned a little, so the cut-away octant reads as a notch, not a cube."""
+def _plotter(pv, size):
+    return pv.Plotter(off_screen=True, window_size=size)
+
+
+def _finish(plotter, pv, window, path):
+    """Outline the window, turn the isometric camera a little (so the cut-away octant reads as a
+    notch, not a cube), and write the PNG."""
+    plotter.add_mesh(pv.Box(bounds=_bounds(window)), style="wireframe", color="black")
     plotter.camera_position = "iso"
     plotter.camera.azimuth = 25
     plotter.camera.elevation = 12
+    plotter.screenshot(str(path))
+    plotter.close()
 
 
 def _pick_backend(backend):
