@@ -134,7 +134,8 @@ def contact_blocks(normal, d_ij, d_ji, weight, mu_n, mu_t):
     return kii, kjj, kij
 
 
-def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0):
+def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0,
+             length=None):
     """Reduced stiffness K (BSR, 6 x 6 blocks) and right-hand side b over the free particles.
 
     Parameters
@@ -158,6 +159,11 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
         and columns are dropped, their contacts still load the free partners).
     drag : float or (n,) float
         Rotational drag c added to the angular-velocity diagonal (c |w|^2 / 2 in Phi).
+    length : (n,) float, optional
+        Unknown scaling: with it the angular unknowns are w'_k = length_k w_k (velocity units),
+        i.e. K is replaced by S K S and b by S b, S = diag(1, 1, 1, 1/L, 1/L, 1/L) per particle
+        (the drag given is then the one on w'). It balances the units of v and w, so that the
+        conditioning of K does not carry a spurious factor 1 / R^2.
 
     Returns
     -------
@@ -184,6 +190,13 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
     w = w[live]
     v0 = np.asarray(v0, dtype=np.float64)[live]
     kii, kjj, kij = contact_blocks(e, dij, dji, w, mu_n, mu_t)
+    if length is not None:
+        sc = np.ones((n, 6))
+        sc[:, 3:] = 1.0 / np.asarray(length, dtype=np.float64)[:, None]
+        si, sj = sc[i], sc[j]
+        kii *= si[:, :, None] * si[:, None, :]
+        kjj *= sj[:, :, None] * sj[:, None, :]
+        kij *= si[:, :, None] * sj[:, None, :]
     ri, rj = index[i], index[j]
     # diagonal blocks: sum over contacts
     diag = np.zeros((nf, 36))
@@ -229,8 +242,11 @@ def contact_forces(u, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t):
     return weight[:, None] * (mu_n * (dvn + v0)[:, None] * normal + mu_t * dvt)
 
 
-def rigid_modes(centers: np.ndarray) -> np.ndarray:
-    """(6 f, 6) rigid-body modes (3 translations, 3 rotations about the centroid) of particles."""
+def rigid_modes(centers: np.ndarray, length=None) -> np.ndarray:
+    """(6 f, 6) rigid-body modes (3 translations, 3 rotations about the centroid) of particles.
+
+    With ``length`` the angular parts are scaled like the unknowns of :func:`assemble`.
+    """
     f = len(centers)
     x = centers - centers.mean(axis=0) if f else centers
     B = np.zeros((f, 6, 6))
@@ -239,7 +255,7 @@ def rigid_modes(centers: np.ndarray) -> np.ndarray:
         om = np.zeros(3)
         om[a] = 1.0
         B[:, :3, 3 + a] = np.cross(om, x)
-        B[:, 3 + a, 3 + a] = 1.0
+        B[:, 3 + a, 3 + a] = 1.0 if length is None else length
     return B.reshape(6 * f, 6)
 
 
@@ -281,7 +297,7 @@ def _cg(K, b, x0, M, atol, maxiter):
 
 
 def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None, maxiter=None,
-          drag=None, max_outer=200):
+          drag=None, max_outer=200, length=None):
     """Solve K0 x = b, K0 = K - diag(drag), by proximal iterations on the regularised K.
 
     Parameters
@@ -300,6 +316,8 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
         Start (warm start from the previous step).
     centers : (N / 6, 3) ndarray
         Particle centres (rigid-body modes for AMG).
+    length : (N / 6,) ndarray, optional
+        The unknown scaling used in :func:`assemble` (for the rigid-body modes).
     cache : AMGCache, optional
         Reuses the AMG hierarchy while ``cache.key`` matches (rebuilt if iterations double).
     drag : (N,) ndarray, optional
@@ -319,13 +337,11 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
 
     Notes
     -----
-    K0 is singular along mechanisms (free spins and rolling) but K0 x = b is consistent. We run
-    preconditioned CG on K0 itself, the preconditioner built from the regularised K = K0 + D
-    (exact LU for "direct", block Jacobi or an AMG V-cycle of K otherwise), and stop on the true
-    residual ||K0 x - b|| <= tol ||b|| / 4 (restarted, up to ``max_outer`` times, while above tol).
-    With the exact preconditioner K^{-1} the iterates satisfy K (x - x_0) in range(K0), i.e.
-    D (x - x_0) is orthogonal to null(K0): the solution of least spin change from x_0 (the
-    accelerated proximal-point iteration). Approximate preconditioners select it approximately.
+    With ``drag=None`` (what :mod:`voxsinter.sinter.lpr` uses) K0 = K: "direct" is an LU solve
+    with one step of iterative refinement, "cg" / "amg" are preconditioned CG warm-started from
+    ``x0`` and stopped at ||K x - b|| <= tol ||b|| / 4. With a ``drag`` the system K0 = K - drag
+    is solved by CG on K0 preconditioned by the regularised K (experimental: the preconditioner
+    amplifies rounding errors along null(K0), so it is not used by default).
     """
     N = K.shape[0]
     t0 = time.perf_counter()
@@ -360,7 +376,7 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
             if cache is not None and cache.ml is not None and cache.key == key:
                 ml = cache.ml
             if ml is None:
-                Bn = rigid_modes(np.asarray(centers, dtype=np.float64))
+                Bn = rigid_modes(np.asarray(centers, dtype=np.float64), length)
                 ml = pyamg.smoothed_aggregation_solver(
                     K, B=Bn, symmetry="hermitian", coarse_solver="splu", max_coarse=600,
                     strength=("symmetric", {"theta": 0.0}),
@@ -372,15 +388,27 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
             Minv = ml.aspreconditioner(cycle="V")
         else:
             raise ValueError(f"solver must be 'direct', 'cg' or 'amg'; got {solver!r}")
+        outer = max_outer
+        if solver == "direct":
+            # exact solve of the regularised system (+ one refinement), then a few PCG steps on
+            # K0 with the LU as preconditioner remove the drag's small residual
+            x = lu.solve(b)
+            x = x + lu.solve(b - Kc @ x)
+            its = 2
+            if drag is None:
+                outer = 0
+            atol, maxiter, outer = 0.25 * 1e-3 * tol * bnorm, 50, 2
         res = np.inf
-        for _ in range(max_outer):
+        for _ in range(outer):
             r = b - K0 @ x
             res = float(np.linalg.norm(r) / bnorm)
-            if not np.isfinite(res) or res <= tol:
+            if not np.isfinite(res) or res <= (1e-3 * tol if solver == "direct" else tol):
                 break
             y, k = _cg(K0, r, None, Minv, atol, maxiter)
             its += k
             x = x + y
+        r = b - K0 @ x
+        res = float(np.linalg.norm(r) / bnorm)
     if solver == "amg" and cache is not None:
         if cache.iters0 is None:
             cache.iters0 = max(its, 1)

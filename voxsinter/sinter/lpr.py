@@ -29,21 +29,20 @@ Choices made here (MODEL.md leaves them open)
 * Remaining zero modes are mechanisms of rolling and spinning (a particle with a single contact
   may spin about its normal and roll around its partner; a straight chain spins about its axis).
   Every such mode has a non-zero angular velocity (with the anchors, w = 0 everywhere forces
-  v = 0), so a rotational drag D = c |w|^2 / 2 added to Phi makes K0 + D positive definite, with
-  c = ``spin_drag`` * min(mu_n, mu_t) * median(A) * median(R)^2 (``spin_drag`` default 1e-6,
-  relative to the softest rotational stiffness of a typical contact). The drag is used as a
-  proximal regulariser, not as physics: the solvers iterate u <- u + (K0 + D)^{-1} (b - K0 u)
-  until the unregularised residual ||K0 u - b|| <= tol ||b||, so every particle is in
-  equilibrium (no drag moment is left) and, among the equilibria, the one returned is the one
-  whose spin differs least from the start (zero, or the previous step's velocities when warm
-  started): undriven mechanisms stay at rest. Contact forces and relative contact velocities
-  are unique (Phi is strictly convex in dv); only the mechanism part of u depends on this
-  choice, and iterative solvers resolve it to about tol / spin_drag.
+  v = 0), so a tiny rotational drag 1/2 sum c_i |w_i|^2 added to Phi makes the system positive
+  definite: c_i = ``spin_drag`` * min(mu_n, mu_t) * median(A) * R_i^2, ``spin_drag`` = 1e-8 by
+  default (relative to the softest contact scale; the angular unknowns are solved as R_i w_i,
+  which balances the units of v and w). The drag is part of the solved system: undriven
+  mechanisms stay at rest, forces balance exactly, and the moment balance of particle i reads
+  sum_j d_ij e_ij x F_ij = c_i w_i, a drag moment of about ``spin_drag`` times the contact
+  moment scale. Contact forces are unique; along the mechanisms the solution is resolved only to
+  about eps / spin_drag (direct) or tol / spin_drag (iterative solvers).
 
 The run stops when V_V^S in the RVE reaches ``until_vv``, after ``max_steps`` steps, when nothing
 moves any more, or when the outer boundary of the compact (the bounding box of the spheres)
-shrinks into the RVE (a :class:`LPRBoundaryWarning` is issued first, once the bounding box comes
-within one mean radius of an RVE face).
+shrinks into the RVE (a :class:`LPRBoundaryWarning` is issued first, once the margin between the
+bounding box and the RVE has halved). The check is active only when the green compact's bounding
+box contains the RVE.
 """
 
 from __future__ import annotations
@@ -112,7 +111,7 @@ class LPRVelocities:
     d_ij, d_ji, weight, v0 : (m,) ndarray
         Lever arms, weights A_ij and free sintering velocities of the active contacts.
     drag : float
-        Rotational drag coefficient c of the proximal regulariser (not in the equilibrium).
+        Drag coefficient on R_i w_i (the drag moment on particle i is -drag R_i^2 w_i).
     dissipation : float
         Phi at the solution (>= 0).
     force_scale : float
@@ -265,28 +264,29 @@ class _Problem:
             first[1:] = lab[order][1:] != lab[order][:-1]
             held[order[first]] = True
         free = ~held
-        # rotational drag relative to the softest rotational stiffness of a typical contact
+        # rotational drag (proximal regulariser), in the scaled unknowns w' = R w
         if len(i):
-            scale = min(self.mu_n, self.mu_t) * float(np.median(w)) * float(np.median(radii)) ** 2
+            cdrag = self.spin_drag * min(self.mu_n, self.mu_t) * float(np.median(w))
         else:
-            scale = 0.0
-        drag = self.spin_drag * scale
+            cdrag = 0.0
         K, b, _ = assemble(n, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n,
-                               mu_t=self.mu_t, free=free, drag=drag)
+                           mu_t=self.mu_t, free=free, drag=cdrag, length=radii)
         nf = int(free.sum())
         solver = self.solver
         if solver == "auto":
             solver = "direct" if nf <= _DIRECT_MAX else "amg"
         xg = None
         if x0 is not None and nf:
-            xg = np.asarray(x0, dtype=np.float64)[free].reshape(-1)
+            xs = np.array(x0, dtype=np.float64)
+            xs[:, 3:] *= radii[:, None]
+            xg = xs[free].reshape(-1)
         t1 = time.perf_counter()
-        dvec = np.zeros((nf, 6))
-        dvec[:, 3:] = drag
         x, info = solve(K, b, solver=solver, tol=self.tol, x0=xg, centers=centers[free],
-                        cache=cache, drag=dvec.reshape(-1))
+                        cache=cache, drag=None, length=radii[free])
         u = np.zeros((n, 6))
         u[free] = x.reshape(nf, 6)
+        u[:, 3:] /= radii[:, None]
+        drag = cdrag
         forces = contact_forces(u, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n,
                                 mu_t=self.mu_t)
         phi = _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, self.mu_n, self.mu_t)
@@ -320,7 +320,7 @@ def lpr_velocities(
     weight="area",
     solver="auto",
     tol=1e-10,
-    spin_drag=1e-6,
+    spin_drag=1e-8,
 ) -> LPRVelocities:
     """Solve the LPR equilibrium velocities of a compact once (no time stepping).
 
@@ -356,7 +356,8 @@ def lpr_velocities(
     Notes
     -----
     K u = b minimises Phi = 1/2 sum A [mu_n (dv.e + V0)^2 + mu_t |dv_t|^2],
-    so every particle is in equilibrium: sum_j F_ij = 0 and sum_j d_ij e_ij x F_ij = 0.
+    so every particle is in equilibrium: sum_j F_ij = 0 and sum_j d_ij e_ij x F_ij = c_i w_i
+    (the tiny rotational drag, module docstring).
     With ``v0="strain"`` the uniform contraction v_i = -rate (x_i - x_f) about the fixed
     particle f, w = 0, gives dv = -rate CDIST e_ij = -V0 e_ij at every contact: every force and
     Phi vanish, so (Phi >= 0, K definite) it is the unique solution.
@@ -646,11 +647,11 @@ class LPRRun:
             margin = self._margin(new)
             if margin < 0:
                 self.status = "boundary"
-            elif margin < self._rmean and not self._warned:
+            elif margin < 0.5 * self._margin0 and not self._warned:
                 self._warned = True
                 warnings.warn(
-                    f"LPR step {self._step}: the compact's bounding box is within one mean "
-                    f"radius ({margin:.3g}) of the RVE; the run stops when it enters the RVE",
+                    f"LPR step {self._step}: the compact's bounding box is {margin:.3g} from the "
+                    f"RVE (half its green margin); the run stops when it enters the RVE",
                     LPRBoundaryWarning, stacklevel=3)
         if not keep and (self.status != "running" or self._done()):
             self.states.append(state)
@@ -726,7 +727,7 @@ def sinter_lpr(
     conserve_volume=False,
     solver="auto",
     tol=1e-10,
-    spin_drag=1e-6,
+    spin_drag=1e-8,
     measure="auto",
     n_points=2**16,
     record_every=1,
