@@ -53,9 +53,13 @@ t = time.perf_counter()
 image, sp2 = read_zarr(out)
 m = image_measures(image, spacing=sp2, directions=3)
 t_measure = time.perf_counter() - t
+t = time.perf_counter()
+m13 = image_measures(image, spacing=sp2, directions=13)
+t_measure13 = time.perf_counter() - t
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps(dict(jit=jit, pack=t_pack, n=c.n, render=t_render, measure=t_measure, rss=rss,
-                      vv=m.vv, sv_sv=m.sv_sv, n_points=m.n_points)))
+                      measure13=t_measure13, vv=m.vv, sv_sv=m.sv_sv, sv_sv13=m13.sv_sv,
+                      n_points=m.n_points)))
 """
 
 
@@ -100,6 +104,8 @@ def main(quick: bool = False) -> list[dict]:
         _row(f"render_to_zarr_{big}", info["render"], "s", chunks=chunk),
         _row(f"measure_from_zarr_{big}", info["measure"], "s", directions=3,
              vv=info["vv"], sv_sv=info["sv_sv"]),
+        _row(f"measure13_from_zarr_{big}", info["measure13"], "s", directions=13,
+             vv=info["vv"], sv_sv=info["sv_sv13"]),
         _row(f"peak_rss_{big}", info["rss"] / 1e9, "GB", target=2.0,
              passed=bool(info["rss"] < 2e9), child_wall_s=wall),
         _row(f"chunked_render_rate_{big}", nvox / info["render"], "voxel/s"),

@@ -459,7 +459,7 @@ def _regular(chunks):
 
 def write_zarr(path, image, /, *, spacing=None, window=None, chunks=None, unit="rve",
                client=None) -> Path:
-    """Store a 3-D image (numpy or dask) as a zarr v3 array, block by block.
+    """Store a 3-D image (numpy or dask) as a zarr array (format 3 with zarr >= 3), block by block.
 
     Parameters
     ----------
@@ -534,8 +534,12 @@ def write_zarr(path, image, /, *, spacing=None, window=None, chunks=None, unit="
     zchunks = tuple(int(c[0]) for c in arr.chunks)
     path = Path(path)
     with _atomic_dir(path) as tmp:
-        z = zarr.create_array(store=str(tmp), shape=arr.shape, chunks=zchunks, dtype=arr.dtype,
-                              fill_value=0, zarr_format=3)
+        if hasattr(zarr, "create_array"):  # zarr >= 3
+            z = zarr.create_array(store=str(tmp), shape=arr.shape, chunks=zchunks,
+                                  dtype=arr.dtype, fill_value=0, zarr_format=3)
+        else:  # zarr 2 (not exercised by the tests, which run zarr 3)
+            z = zarr.open_array(str(tmp), mode="w", shape=arr.shape, chunks=zchunks,
+                                dtype=arr.dtype, fill_value=0)
         z.attrs.update({_MARK: kind, "axes": "ZYX", "spacing": [float(s) for s in sp],
                         "unit": unit, "window": win})
         stored = da.store(arr, z, lock=False, compute=False)
