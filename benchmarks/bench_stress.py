@@ -9,7 +9,7 @@
    max A mu_n V0 (moments also divided by the median radius). Pass: velocities finite and that
    equilibrium residual <= 1e-6. A clean ``LPRSolveError`` (no NaN passed on) is reported as
    such and counts as a fail of the sweep, not of safety. Each solve runs in a forked child
-   process stopped after a time limit (5 s quick, 120 s full, 10 s tiny), which also counts as
+   process stopped after a time limit (5 s quick, 30 s full, 10 s tiny), which also counts as
    a fail (some iterative solves at extreme ratios otherwise run for minutes).
 2. Degenerate contacts: an exactly tangent pair, a pair tangent up to one rounding, a small
    sphere almost inside a big one (overlap 1e-9) and wholly inside it, a straight chain (free spin
@@ -67,7 +67,7 @@ def settings(quick: bool) -> dict:
                     timeout=5.0, n_shift=1000, mc_points=200_000)
     return dict(n_lpr=1000, ratios=tuple(10.0**k for k in range(-6, 7)),
                 solvers=("direct", "cg", "amg"), eps=tuple(10.0**-k for k in range(1, 16)),
-                timeout=120.0, n_shift=3000, mc_points=10**6)
+                timeout=30.0, n_shift=3000, mc_points=10**6)
 
 
 # ----------------------------------------------------------------------------------------------
