@@ -272,3 +272,18 @@ def test_local_cluster_two_workers(compact):
         lazy2 = voxelize(compact, SHAPE, labels=True, chunks=8)
         assert not any(isinstance(v, _SphereData) for v in dict(lazy2.__dask_graph__()).values())
         _same(image_measures(lazy2, directions=13), m_ref)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::voxsinter.stereology.UnderResolvedWarning")
+def test_local_cluster_worker_processes(compact):
+    """Real worker processes: the scattered sphere data and the block tasks are pickled."""
+    distributed = pytest.importorskip("distributed")
+    ref = voxelize(compact, SHAPE, labels=True)
+    m_ref = image_measures(ref, directions=13)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        lazy = voxelize(compact, SHAPE, labels=True, chunks=(7, 23, 6), client=client)
+        assert np.array_equal(client.compute(lazy).result(), ref)
+        _same(image_measures(lazy, directions=13, client=client), m_ref)
