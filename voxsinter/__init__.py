@@ -51,6 +51,8 @@ _API = {
     "PeakPath": "voxsinter.tessellation",
     "UnderResolvedWarning": "voxsinter.stereology",
     "SafCaMap": "voxsinter.tessellation",
+    "write_zarr": "voxsinter.chunked",
+    "read_zarr": "voxsinter.chunked",
     "load_scene": "voxsinter.scene",
     "run_scene": "voxsinter.study",
 }
