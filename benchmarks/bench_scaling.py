@@ -136,7 +136,11 @@ def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
             secs.append(r["seconds"])
             deps.append(r["deposition"])
             rows.append(dict(name=f"pack time n={n_big}", value=r["seconds"], unit="s",
-                             stage="pack", size=n_big, n_placed=r["n_placed"], summary=False))
+                             stage="pack", size=n_big, n_placed=r["n_placed"],
+                             calibration_s=r["calibration"], deposition_s=r["deposition"],
+                             summary=False))
+            rows.append(dict(name=f"pack deposition time n={n_big}", value=r["deposition"],
+                             unit="s", stage="pack deposition", size=n_big, summary=False))
             rows.append(dict(name=f"pack peak RSS n={n_big}", value=r["peak_kib"] / 1024,
                              unit="MiB", stage="pack memory", size=n_big,
                              increase_mib=(r["peak_kib"] - r["base_kib"]) / 1024,
