@@ -34,7 +34,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results"
-BUDGET = {"direct": 40_000, "cg": 120_000, "amg": 120_000}  # max particles tried per solver
+BUDGET = {"direct": 20_000, "cg": 120_000, "amg": 120_000}  # max particles tried per solver
 
 
 def standin(n, rng=0):
@@ -129,7 +129,7 @@ def main(quick: bool = False) -> list[dict]:
     for n in sizes:
         comp, source = compact_for(n)
         for solver in ("direct", "cg", "amg"):
-            if comp.n > BUDGET[solver] or (quick and solver != "amg" and comp.n > 5000):
+            if comp.n > BUDGET[solver] or (quick and solver == "cg" and comp.n > 5000):
                 add(f"lpr_step_{solver}_n{n}", float("nan"), "s", note=f"skipped ({source})",
                     n=comp.n, solver=solver)
                 continue
@@ -160,8 +160,10 @@ def main(quick: bool = False) -> list[dict]:
     for n in dense_sizes:
         comp, source = compact_for(n, allow_pack=False)
         td, nbytes = dense_lu_seconds(comp)
-        add(f"dense_lu_n{n}", td, "s", n=comp.n, source=source, note=f"{nbytes / 1e9:.2f} GB")
-        tc, ta, ts, _ = time_step(comp, "direct", repeats)
+        tc, ta, ts, _ = time_step(comp, "direct", max(repeats, 3))
+        td += tc + ta  # the reference needs the same contacts and assembly
+        add(f"dense_lu_n{n}", td, "s", n=comp.n, source=source,
+            note=f"contacts + assembly + dense LU of {nbytes / 1e9:.2f} GB")
         sparse = tc + ta + ts
         add(f"lpr_step_direct_n{n}", sparse, "s", n=comp.n, source=source)
         if n == 800:

@@ -82,7 +82,7 @@ __all__ = [
 ]
 
 # "auto" solver: direct up to this many free particles, AMG-preconditioned CG above
-_DIRECT_MAX = 2000
+_DIRECT_MAX = 20_000
 _V0_NAMES = ("constant", "size", "strain")
 
 
@@ -338,7 +338,8 @@ def lpr_velocities(
     weight : {"area", "none"}
         Weight contacts by their area A_ij = pi a_ij^2, or by 1.
     solver : {"auto", "direct", "cg", "amg"}
-        "auto": direct up to 2,000 free particles, AMG-preconditioned CG above.
+        "auto": direct up to 20,000 free particles, AMG-preconditioned CG above
+        (measured: SuperLU beats both CG variants at 1,000 and 10,000 particles).
     tol : float
         Required relative residual ||K u - b|| / ||b||.
     spin_drag : float
@@ -765,7 +766,7 @@ def sinter_lpr(
         After each move, grow every radius so that its own volume (ball minus caps beyond its
         radical planes, :func:`own_volumes`) stays at its green value.
     solver : {"auto", "direct", "cg", "amg"}
-        Linear solver (direct up to 2,000 free particles in "auto", then AMG-preconditioned CG).
+        Linear solver (direct up to 20,000 free particles in "auto", then AMG-preconditioned CG).
     tol : float
         Required relative residual of every solve.
     spin_drag : float
