@@ -93,3 +93,12 @@ def test_consistency_checks():
         load_scene({"measures": {"voxels": 0}})
     with pytest.raises(SceneError, match="at least one"):
         load_scene({"measures": {"voxels": 0, "tessellation": False, "spheres": "none"}})
+
+
+def test_readme_scene_table_is_current():
+    from voxsinter.scene import scene_reference
+
+    readme = (DATA.parent / "README.md").read_text()
+    assert scene_reference() in readme, (
+        "README scene table is stale: paste `voxsinter scene --reference`"
+    )

@@ -205,6 +205,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "v0": ("size", _choice("size", "constant", "strain"), "LPR free sintering velocity"),
         "max_steps": (100000, _int(1), "LPR time-step limit"),
         "solver": ("auto", _choice("auto", "direct", "cg", "amg"), "LPR linear solver"),
+        "max_move": (0.01, _float(0, 0.5, True), "LPR: largest move per step, fraction of radius"),
     },
     "measures": {
         "spheres": (["exact"], _sphere_methods, "sphere-geometry methods"),

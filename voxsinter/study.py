@@ -355,6 +355,7 @@ class _Run:
                 until_vv=targets[-1],
                 max_steps=sn["max_steps"],
                 solver=sn["solver"],
+                max_move=sn["max_move"],
                 progress=self.progress,
             )
             k = 0
