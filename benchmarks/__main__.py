@@ -1,7 +1,7 @@
 """Run every benchmark script and write a Markdown summary of the targets.
 
     python -m benchmarks            # full mode (long: tens of minutes)
-    python -m benchmarks --quick    # a few minutes
+    python -m benchmarks --quick    # a few minutes; results in benchmarks/results/quick/
     python -m benchmarks --only packing voxels
 
 Each ``benchmarks/bench_<name>.py`` exposes ``main(quick=False) -> list[dict]``; rows that carry
@@ -24,6 +24,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:
     sys.path.insert(0, str(HERE.parent))
+
+# Quick runs write into results/quick/ so they never overwrite the committed full-mode figures
+# (scripts read the folder from VOXSINTER_BENCH_RESULTS when benchmarks._common is imported).
+if "--quick" in sys.argv[1:] and not os.environ.get("VOXSINTER_BENCH_RESULTS"):
+    os.environ["VOXSINTER_BENCH_RESULTS"] = str(HERE / "results" / "quick")
 
 from benchmarks._common import RESULTS, machine  # noqa: E402
 

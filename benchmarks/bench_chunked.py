@@ -92,7 +92,9 @@ def main(quick: bool = False) -> list[dict]:
         t0 = time.perf_counter()
         res = subprocess.run(
             [sys.executable, "-c", _CHILD, str(n), str(big), str(chunk), store, cpath],
-            capture_output=True, text=True, check=True,
+            capture_output=True,
+            text=True,
+            check=True,
         )
         wall = time.perf_counter() - t0
         info = json.loads(res.stdout.strip().splitlines()[-1])
@@ -102,12 +104,30 @@ def main(quick: bool = False) -> list[dict]:
         _row("child_jit_compile", info["jit"], "s"),
         _row("pack_time", info["pack"], "s", n_requested=n, n_placed=info["n"]),
         _row(f"render_to_zarr_{big}", info["render"], "s", chunks=chunk),
-        _row(f"measure_from_zarr_{big}", info["measure"], "s", directions=3,
-             vv=info["vv"], sv_sv=info["sv_sv"]),
-        _row(f"measure13_from_zarr_{big}", info["measure13"], "s", directions=13,
-             vv=info["vv"], sv_sv=info["sv_sv13"]),
-        _row(f"peak_rss_{big}", info["rss"] / 1e9, "GB", target=2.0,
-             passed=bool(info["rss"] < 2e9), child_wall_s=wall),
+        _row(
+            f"measure_from_zarr_{big}",
+            info["measure"],
+            "s",
+            directions=3,
+            vv=info["vv"],
+            sv_sv=info["sv_sv"],
+        ),
+        _row(
+            f"measure13_from_zarr_{big}",
+            info["measure13"],
+            "s",
+            directions=13,
+            vv=info["vv"],
+            sv_sv=info["sv_sv13"],
+        ),
+        _row(
+            f"peak_rss_{big}",
+            info["rss"] / 1e9,
+            "GB",
+            target=2.0,
+            passed=bool(info["rss"] < 2e9),
+            child_wall_s=wall,
+        ),
         _row(f"chunked_render_rate_{big}", nvox / info["render"], "voxel/s"),
         _row(f"chunked_measure_rate_{big}", nvox / info["measure"], "voxel/s"),
     ]
@@ -128,15 +148,30 @@ def main(quick: bool = False) -> list[dict]:
     nv = small**3
     rows += [
         _row(f"inmemory_render_rate_{small}", nv / t_mem, "voxel/s"),
-        _row(f"chunked_render_rate_{small}", nv / t_chk, "voxel/s",
-             ratio_to_inmemory=t_mem / t_chk),
-        _row(f"chunked_voxels_identical_{small}", float(identical), "bool", target=1.0,
-             passed=identical),
+        _row(
+            f"chunked_render_rate_{small}", nv / t_chk, "voxel/s", ratio_to_inmemory=t_mem / t_chk
+        ),
+        _row(
+            f"chunked_voxels_identical_{small}",
+            float(identical),
+            "bool",
+            target=1.0,
+            passed=identical,
+        ),
         _row(f"inmemory_measure13_rate_{small}", nv / tm_mem, "voxel/s"),
-        _row(f"chunked_measure13_rate_{small}", nv / tm_chk, "voxel/s",
-             ratio_to_inmemory=tm_mem / tm_chk),
-        _row(f"chunked_measures_identical_{small}", float(m_mem == m_chk), "bool", target=1.0,
-             passed=bool(m_mem == m_chk)),
+        _row(
+            f"chunked_measure13_rate_{small}",
+            nv / tm_chk,
+            "voxel/s",
+            ratio_to_inmemory=tm_mem / tm_chk,
+        ),
+        _row(
+            f"chunked_measures_identical_{small}",
+            float(m_mem == m_chk),
+            "bool",
+            target=1.0,
+            passed=bool(m_mem == m_chk),
+        ),
     ]
     for r in rows:
         r["machine"] = machine()

@@ -56,10 +56,13 @@ def settings(quick: bool) -> dict:
     if tiny():
         return dict(n_green=300, sintered=False, voxels=(32, 64), points=(10**4, 10**5))
     if quick:
-        return dict(n_green=3000, sintered=False, voxels=(64, 128),
-                    points=(10**4, 10**5, 10**6))
-    return dict(n_green=14301, sintered=True, voxels=(64, 128, 256, 512),
-                points=tuple(10**k for k in range(4, 9)))
+        return dict(n_green=3000, sintered=False, voxels=(64, 128), points=(10**4, 10**5, 10**6))
+    return dict(
+        n_green=14301,
+        sintered=True,
+        voxels=(64, 128, 256, 512),
+        points=tuple(10**k for k in range(4, 9)),
+    )
 
 
 def _values(m) -> dict:
@@ -73,8 +76,9 @@ def _ses(m) -> dict:
         sss_se = math.hypot(m.sv_sv * m.sv_ss_err, m.sv_ss * m.sv_sv_err) / tot**2
     else:
         sss_se = 0.0
-    return dict(vv=float(m.vv_err), sv_sv=float(m.sv_sv_err), sv_ss=float(m.sv_ss_err),
-                sss=float(sss_se))
+    return dict(
+        vv=float(m.vv_err), sv_sv=float(m.sv_sv_err), sv_ss=float(m.sv_ss_err), sss=float(sss_se)
+    )
 
 
 def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
@@ -86,21 +90,40 @@ def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
     out = [("sc", simple_cubic(0.6), simple_cubic_measures(0.6))]
     t0 = time.perf_counter()
     green = vs.pack(cfg["n_green"], cv=0.24, mean_overlap=0.005, rng=1)
-    rows.append(dict(name=f"green packing (set-up, {cfg['n_green']} requested)",
-                     value=time.perf_counter() - t0, unit="s", n_placed=green.n,
-                     n_in_rve=int(green.meets().sum()), summary=False))
+    rows.append(
+        dict(
+            name=f"green packing (set-up, {cfg['n_green']} requested)",
+            value=time.perf_counter() - t0,
+            unit="s",
+            n_placed=green.n,
+            n_in_rve=int(green.meets().sum()),
+            summary=False,
+        )
+    )
     t0 = time.perf_counter()
     ref = vs.sphere_measures(green, method="exact")
-    rows.append(dict(name="green exact reference (set-up)", value=time.perf_counter() - t0,
-                     unit="s", summary=False))
+    rows.append(
+        dict(
+            name="green exact reference (set-up)",
+            value=time.perf_counter() - t0,
+            unit="s",
+            summary=False,
+        )
+    )
     out.append(("green", green, ref))
     if cfg["sintered"]:
         t0 = time.perf_counter()
         (sint,) = vs.sinter_isotropic(green, vv=[0.90])
         ref = vs.sphere_measures(sint, method="exact")
-        rows.append(dict(name="sintering to V_V^S = 0.90 + exact reference (set-up)",
-                         value=time.perf_counter() - t0, unit="s", vv=float(ref.vv),
-                         summary=False))
+        rows.append(
+            dict(
+                name="sintering to V_V^S = 0.90 + exact reference (set-up)",
+                value=time.perf_counter() - t0,
+                unit="s",
+                vv=float(ref.vv),
+                summary=False,
+            )
+        )
         out.append(("sintered", sint, ref))
     return out, rows
 
@@ -114,9 +137,15 @@ def warm_up() -> list[dict]:
     rows = []
     for label, fn in (
         ("voxelize labels", lambda: vs.voxelize(c, 16, labels=True)),
-        ("image_measures", lambda: [vs.image_measures(vs.voxelize(c, 16, labels=True),
-                                                      spacing=(1 / 16,) * 3, directions=d)
-                                    for d in (3, 13)]),
+        (
+            "image_measures",
+            lambda: [
+                vs.image_measures(
+                    vs.voxelize(c, 16, labels=True), spacing=(1 / 16,) * 3, directions=d
+                )
+                for d in (3, 13)
+            ],
+        ),
         ("sphere mc", lambda: vs.sphere_measures(c, method="mc", n_points=10**4, rng=0)),
         ("sphere qmc", lambda: vs.sphere_measures(c, method="qmc", n_points=10**4, rng=0)),
         ("exact", lambda: vs.sphere_measures(c, method="exact")),
@@ -125,8 +154,14 @@ def warm_up() -> list[dict]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             fn()
-        rows.append(dict(name=f"JIT/cache load: {label} (first call, tiny scene)",
-                         value=time.perf_counter() - t0, unit="s", summary=False))
+        rows.append(
+            dict(
+                name=f"JIT/cache load: {label} (first call, tiny scene)",
+                value=time.perf_counter() - t0,
+                unit="s",
+                summary=False,
+            )
+        )
     return rows
 
 
@@ -154,12 +189,14 @@ def run_voxels(compact, sizes) -> list[tuple[str, str, int, float, object]]:
         for d in (3, 13):
             vs.image_measures(img, spacing=tuple(side[::-1] / sizes[0]), directions=d)
     for n in sizes:
+
         def render(n=n):
             return vs.voxelize(compact, n, labels=True)
 
         t_r, m_r, img = _time(render)
         spacing = tuple(side[::-1] / n)  # image axes (z, y, x)
         for d in (3, 13):
+
             def meas(d=d, img=img, spacing=spacing):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # under-resolution warnings at small N
@@ -179,9 +216,15 @@ def run_points(compact, method, counts) -> tuple[list, list[dict]]:
     last = None
     for n in counts:
         if last is not None and (last[1] > RUN_LIMIT or last[1] * n / last[0] > PREDICT_LIMIT):
-            skipped.append(dict(name=f"{method} {n:.0e} points skipped", value=last[1] * n
-                                / last[0], unit="s (predicted)", summary=False,
-                                note=f"previous run {last[1]:.1f} s at {last[0]:.0e} points"))
+            skipped.append(
+                dict(
+                    name=f"{method} {n:.0e} points skipped",
+                    value=last[1] * n / last[0],
+                    unit="s (predicted)",
+                    summary=False,
+                    note=f"previous run {last[1]:.1f} s at {last[0]:.0e} points",
+                )
+            )
             continue
 
         def run(n=n):
@@ -199,7 +242,8 @@ def pareto(points: list[tuple[float, float]]) -> list[bool]:
     for k, (t, e) in enumerate(points):
         dominated = any(
             (t2 <= t and e2 <= e and (t2 < t or e2 < e))
-            for m, (t2, e2) in enumerate(points) if m != k
+            for m, (t2, e2) in enumerate(points)
+            if m != k
         )
         keep.append(not dominated)
     return keep
@@ -219,13 +263,25 @@ def error_rows(scene, ref, results, exact_is_reference: bool) -> list[dict]:
                 rse = se[q] / abs(refv[q])
             if family == "exact" and exact_is_reference:
                 err = 0.0
-            rows.append(dict(
-                name=f"{scene}: {label} {q} error", value=float(err), unit="relative",
-                scene=scene, quantity=q, estimator=label, family=family, size=size,
-                seconds=float(seconds), seconds_min=float(tmin), estimate=est[q],
-                reference=refv[q],
-                reported_rel_se=float(rse), pareto=False, summary=False,
-            ))
+            rows.append(
+                dict(
+                    name=f"{scene}: {label} {q} error",
+                    value=float(err),
+                    unit="relative",
+                    scene=scene,
+                    quantity=q,
+                    estimator=label,
+                    family=family,
+                    size=size,
+                    seconds=float(seconds),
+                    seconds_min=float(tmin),
+                    estimate=est[q],
+                    reference=refv[q],
+                    reported_rel_se=float(rse),
+                    pareto=False,
+                    summary=False,
+                )
+            )
     for q in QUANTITIES:
         sel = [r for r in rows if r["quantity"] == q]
         for r, p in zip(sel, pareto([(r["seconds"], r["value"]) for r in sel]), strict=True):
@@ -240,8 +296,13 @@ def plot(scene: str, rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    styles = {"voxels d=3": ("tab:blue", "s"), "voxels d=13": ("tab:cyan", "D"),
-              "mc": ("tab:red", "o"), "qmc": ("tab:green", "^"), "exact": ("tab:purple", "*")}
+    styles = {
+        "voxels d=3": ("tab:blue", "s"),
+        "voxels d=13": ("tab:cyan", "D"),
+        "mc": ("tab:red", "o"),
+        "qmc": ("tab:green", "^"),
+        "exact": ("tab:purple", "*"),
+    }
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
     for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
         sel = [r for r in rows if r["quantity"] == q]
@@ -253,21 +314,37 @@ def plot(scene: str, rows: list[dict], path: Path) -> None:
                 continue
             t = [r["seconds"] for r in fr]
             e = [max(r["value"], floor) for r in fr]
-            lab = fam if fam != "exact" or any(r["value"] > 0 for r in fr) else \
-                "exact (= reference, drawn at floor)"
-            ax.loglog(t, e, marker=mk, color=col, ls="-" if len(fr) > 1 else "none",
-                      label=lab, ms=8 if fam == "exact" else 5)
+            lab = (
+                fam
+                if fam != "exact" or any(r["value"] > 0 for r in fr)
+                else "exact (= reference, drawn at floor)"
+            )
+            ax.loglog(
+                t,
+                e,
+                marker=mk,
+                color=col,
+                ls="-" if len(fr) > 1 else "none",
+                label=lab,
+                ms=8 if fam == "exact" else 5,
+            )
             if fam in ("mc", "qmc"):
-                ax.loglog(t, [max(r["reported_rel_se"], floor) for r in fr], color=col,
-                          ls=":", lw=1)
+                ax.loglog(
+                    t, [max(r["reported_rel_se"], floor) for r in fr], color=col, ls=":", lw=1
+                )
         front = sorted((r for r in sel if r["pareto"]), key=lambda r: r["seconds"])
         if front:
             ft = [r["seconds"] for r in front]
             fe = [max(r["value"], floor) for r in front]
             ax.step(ft, fe, where="post", color="k", lw=1.2, alpha=0.6, label="Pareto front")
             for r in front:
-                ax.annotate(r["estimator"], (r["seconds"], max(r["value"], floor)),
-                            fontsize=6, xytext=(3, 3), textcoords="offset points")
+                ax.annotate(
+                    r["estimator"],
+                    (r["seconds"], max(r["value"], floor)),
+                    fontsize=6,
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("seconds (median; render + measure for voxels)")
         ax.set_ylabel(f"relative error of {LABELS[q]}")
@@ -299,15 +376,29 @@ def main(quick: bool = False) -> list[dict]:
         er = error_rows(scene, ref, results, exact_is_reference=scene != "sc")
         detail += er
         for q in QUANTITIES:
-            front = sorted((r for r in er if r["quantity"] == q and r["pareto"]),
-                           key=lambda r: r["seconds"])
-            rows.append(dict(name=f"{scene}: Pareto front of {LABELS[q]}",
-                             value="; ".join(r["estimator"] for r in front), unit="",
-                             scene=scene, quantity=q))
+            front = sorted(
+                (r for r in er if r["quantity"] == q and r["pareto"]), key=lambda r: r["seconds"]
+            )
+            rows.append(
+                dict(
+                    name=f"{scene}: Pareto front of {LABELS[q]}",
+                    value="; ".join(r["estimator"] for r in front),
+                    unit="",
+                    scene=scene,
+                    quantity=q,
+                )
+            )
         if scene == "sc":
             worst = max(r["value"] for r in er if r["family"] == "exact")
-            rows.append(dict(name="sc: exact vs closed form, worst relative error", value=worst,
-                             unit="relative", target="< 1e-12", passed=bool(worst < 1e-12)))
+            rows.append(
+                dict(
+                    name="sc: exact vs closed form, worst relative error",
+                    value=worst,
+                    unit="relative",
+                    target="< 1e-12",
+                    passed=bool(worst < 1e-12),
+                )
+            )
         plot(scene, er, RESULTS / f"error_vs_time_{scene}.png")
     rows += detail
     write_csv("error_vs_time", rows)
@@ -325,7 +416,8 @@ def _print_table(rows: list[dict]) -> None:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true")
     main(quick=ap.parse_args().quick)

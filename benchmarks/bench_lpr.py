@@ -25,6 +25,7 @@ import argparse
 import csv
 import importlib.util
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -33,7 +34,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
 
-RESULTS = Path(__file__).resolve().parent / "results"
+if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._common import RESULTS
+
 BUDGET = {"direct": 20_000, "cg": 120_000, "amg": 120_000}  # max particles tried per solver
 
 
@@ -64,8 +69,17 @@ def time_step(compact, solver, repeats):
     from voxsinter.contacts import find_contacts
     from voxsinter.sinter import lpr as L
 
-    prob = L._Problem(mu_n=0.1, mu_t=0.01, v0="size", rate=1.0, weight="area", solver=solver,
-                      tol=1e-10, spin_drag=1e-8, center=compact.rve.mean(axis=0))
+    prob = L._Problem(
+        mu_n=0.1,
+        mu_t=0.01,
+        v0="size",
+        rate=1.0,
+        weight="area",
+        solver=solver,
+        tol=1e-10,
+        spin_drag=1e-8,
+        center=compact.rve.mean(axis=0),
+    )
     skin = 0.25 * float(np.median(compact.radii))
     tc, ta, ts, sols = [], [], [], []
     for _ in range(repeats):
@@ -113,12 +127,20 @@ def main(quick: bool = False) -> list[dict]:
     rows: list[dict] = []
 
     def add(name, value, unit, **kw):
-        row = {"name": name, "value": value, "unit": unit, "target": kw.pop("target", ""),
-               "passed": kw.pop("passed", "")}
+        row = {
+            "name": name,
+            "value": value,
+            "unit": unit,
+            "target": kw.pop("target", ""),
+            "passed": kw.pop("passed", ""),
+        }
         row.update(kw)
         rows.append(row)
-        print(f"{name:45s} {value:12.4g} {unit:8s} {row['target']!s:>10} {row['passed']!s:>6} "
-              f"{row.get('note', '')}", flush=True)
+        print(
+            f"{name:45s} {value:12.4g} {unit:8s} {row['target']!s:>10} {row['passed']!s:>6} "
+            f"{row.get('note', '')}",
+            flush=True,
+        )
 
     # warm-up: imports, numba caches, pyamg
     c0, _ = compact_for(300, allow_pack=False)
@@ -130,8 +152,14 @@ def main(quick: bool = False) -> list[dict]:
         comp, source = compact_for(n)
         for solver in ("direct", "cg", "amg"):
             if comp.n > BUDGET[solver] or (quick and solver == "cg" and comp.n > 5000):
-                add(f"lpr_step_{solver}_n{n}", float("nan"), "s", note=f"skipped ({source})",
-                    n=comp.n, solver=solver)
+                add(
+                    f"lpr_step_{solver}_n{n}",
+                    float("nan"),
+                    "s",
+                    note=f"skipped ({source})",
+                    n=comp.n,
+                    solver=solver,
+                )
                 continue
             tc, ta, ts, sol = time_step(comp, solver, repeats)
             total = tc + ta + ts
@@ -140,8 +168,14 @@ def main(quick: bool = False) -> list[dict]:
                 target, passed = 1.0, bool(total < 1.0)
             elif n == 100_000:
                 target, passed = 15.0, bool(total < 15.0)
-            common = dict(n=comp.n, solver=solver, source=source, n_contacts=len(sol.i),
-                          iterations=sol.info.iterations, residual=sol.info.residual)
+            common = dict(
+                n=comp.n,
+                solver=solver,
+                source=source,
+                n_contacts=len(sol.i),
+                iterations=sol.info.iterations,
+                residual=sol.info.residual,
+            )
             add(f"lpr_contacts_{solver}_n{n}", tc, "s", **common)
             add(f"lpr_assembly_{solver}_n{n}", ta, "s", **common)
             add(f"lpr_solve_{solver}_n{n}", ts, "s", **common)
@@ -152,8 +186,13 @@ def main(quick: bool = False) -> list[dict]:
 
         cc = find_contacts(comp.centers, comp.radii)
         blocks = comp.n + 2 * len(cc)
-        add(f"lpr_K_bytes_per_particle_n{n}", blocks * (36 * 8 + 8) / comp.n, "B", n=comp.n,
-            source=source)
+        add(
+            f"lpr_K_bytes_per_particle_n{n}",
+            blocks * (36 * 8 + 8) / comp.n,
+            "B",
+            n=comp.n,
+            source=source,
+        )
 
     # dense LU reference against the sparse solvers on the same systems
     dense_sizes = [800, 1_600] if quick else [800, 1_600, 3_200]
@@ -162,13 +201,25 @@ def main(quick: bool = False) -> list[dict]:
         td, nbytes = dense_lu_seconds(comp)
         tc, ta, ts, _ = time_step(comp, "direct", max(repeats, 3))
         td += tc + ta  # the reference needs the same contacts and assembly
-        add(f"dense_lu_n{n}", td, "s", n=comp.n, source=source,
-            note=f"contacts + assembly + dense LU of {nbytes / 1e9:.2f} GB")
+        add(
+            f"dense_lu_n{n}",
+            td,
+            "s",
+            n=comp.n,
+            source=source,
+            note=f"contacts + assembly + dense LU of {nbytes / 1e9:.2f} GB",
+        )
         sparse = tc + ta + ts
         add(f"lpr_step_direct_n{n}", sparse, "s", n=comp.n, source=source)
         if n == 800:
-            add("speedup_vs_dense_lu_n800", td / sparse, "x", target=20.0,
-                passed=bool(td / sparse >= 20.0), n=comp.n)
+            add(
+                "speedup_vs_dense_lu_n800",
+                td / sparse,
+                "x",
+                target=20.0,
+                passed=bool(td / sparse >= 20.0),
+                n=comp.n,
+            )
 
     # memory linear in n: bytes per particle of K at the largest vs the smallest size
     mem = [r for r in rows if r["name"].startswith("lpr_K_bytes_per_particle")]
@@ -177,8 +228,10 @@ def main(quick: bool = False) -> list[dict]:
         add("lpr_K_memory_growth_ratio", ratio, "x", target="<= 1.5", passed=bool(ratio <= 1.5))
 
     path = RESULTS / ("lpr_quick.csv" if quick else "lpr.csv")
-    keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("name", "value", "unit",
-                                                                         "target", "passed"), k))
+    keys = sorted(
+        {k for r in rows for k in r},
+        key=lambda k: (k not in ("name", "value", "unit", "target", "passed"), k),
+    )
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
@@ -195,8 +248,11 @@ def _figure(rows, quick):
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for solver, mk in (("direct", "o"), ("cg", "s"), ("amg", "^")):
-        pts = sorted((r["n"], r["value"]) for r in rows
-                     if r["name"].startswith(f"lpr_step_{solver}_n") and np.isfinite(r["value"]))
+        pts = sorted(
+            (r["n"], r["value"])
+            for r in rows
+            if r["name"].startswith(f"lpr_step_{solver}_n") and np.isfinite(r["value"])
+        )
         if pts:
             ax.loglog(*zip(*pts), mk + "-", label=f"LPR step, {solver}")
     pts = sorted((r["n"], r["value"]) for r in rows if r["name"].startswith("dense_lu_n"))

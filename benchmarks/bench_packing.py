@@ -27,12 +27,16 @@ import csv
 import math
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-RESULTS = Path(__file__).resolve().parent / "results"
+if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._common import RESULTS
 
 
 def _row(name, value, unit, target=None, passed=None, **extra):
@@ -72,7 +76,7 @@ def _porespy(n_target, seed=1):
         dt = time.perf_counter() - t
     solid = im > 0  # PoreSpy's result: spheres are the nonzero voxels here
     m = round(side * 0.1)
-    core = solid[m:side - m, m:side - m, m:side - m]
+    core = solid[m : side - m, m : side - m, m : side - m]
     return {
         "side": side,
         "n_spheres": float(solid.sum()) / vball,
@@ -96,8 +100,14 @@ def main(quick: bool = False) -> list[dict]:
     t = time.perf_counter()
     vs.pack(300, penalty=0.3, rng=0)
     second = time.perf_counter() - t
-    rows.append(_row("jit_first_call_overhead", first - second, "s",
-                     note="numba compile or cache load, pack(300) first minus second call"))
+    rows.append(
+        _row(
+            "jit_first_call_overhead",
+            first - second,
+            "s",
+            note="numba compile or cache load, pack(300) first minus second call",
+        )
+    )
 
     # 2. run times
     sizes = [(1000, 3), (14301, 1)] if quick else [(1000, 3), (10000, 3), (14301, 3), (100000, 1)]
@@ -105,17 +115,29 @@ def main(quick: bool = False) -> list[dict]:
     for n, repeats in sizes:
         total, cal, dep, c = _time_pack(vs, n, repeats)
         target = {14301: 20.0, 100000: 180.0}.get(n)
-        rows.append(_row(f"pack_time_n{n}", total, "s", target=target,
-                         passed=None if target is None else total < target, n=n,
-                         repeats=repeats, cv=0.24, mean_overlap=0.005, n_placed=c.n))
+        rows.append(
+            _row(
+                f"pack_time_n{n}",
+                total,
+                "s",
+                target=target,
+                passed=None if target is None else total < target,
+                n=n,
+                repeats=repeats,
+                cv=0.24,
+                mean_overlap=0.005,
+                n_placed=c.n,
+            )
+        )
         rows.append(_row(f"pack_calibration_time_n{n}", cal, "s", n=n, repeats=repeats))
         rows.append(_row(f"pack_deposition_time_n{n}", dep, "s", n=n, repeats=repeats))
         per_particle[n] = dep / n
         rows.append(_row(f"pack_deposition_us_per_particle_n{n}", 1e6 * dep / n, "us", n=n))
     if 10000 in per_particle and 100000 in per_particle:
         ratio = per_particle[100000] / per_particle[10000]
-        rows.append(_row("per_particle_ratio_100k_vs_10k", ratio, "", target=1.5,
-                         passed=ratio < 1.5))
+        rows.append(
+            _row("per_particle_ratio_100k_vs_10k", ratio, "", target=1.5, passed=ratio < 1.5)
+        )
 
     # 3. density and overlap table
     n_tab = 1000 if quick else 14301
@@ -129,13 +151,36 @@ def main(quick: bool = False) -> list[dict]:
             ok = abs(s.mean_overlap / mo - 1) < 0.2
             table.append((cv, mo, s, dt, c))
             tag = f"cv{cv:g}_mo{mo:g}_n{n_tab}"
-            rows.append(_row(f"density_{tag}", s.density, "", n=n_tab, cv=cv, mean_overlap=mo,
-                             density_err=s.density_err, density_method=s.density_method,
-                             n_placed=c.n, n_in_rve=s.n_in_rve, seconds=dt))
-            rows.append(_row(f"mean_overlap_{tag}", s.mean_overlap, "", target=mo, passed=ok,
-                             n=n_tab, cv=cv, penalty=c.info["penalty"]))
-            rows.append(_row(f"coordination_{tag}", s.coordination, "", n=n_tab, cv=cv,
-                             mean_overlap=mo))
+            rows.append(
+                _row(
+                    f"density_{tag}",
+                    s.density,
+                    "",
+                    n=n_tab,
+                    cv=cv,
+                    mean_overlap=mo,
+                    density_err=s.density_err,
+                    density_method=s.density_method,
+                    n_placed=c.n,
+                    n_in_rve=s.n_in_rve,
+                    seconds=dt,
+                )
+            )
+            rows.append(
+                _row(
+                    f"mean_overlap_{tag}",
+                    s.mean_overlap,
+                    "",
+                    target=mo,
+                    passed=ok,
+                    n=n_tab,
+                    cv=cv,
+                    penalty=c.info["penalty"],
+                )
+            )
+            rows.append(
+                _row(f"coordination_{tag}", s.coordination, "", n=n_tab, cv=cv, mean_overlap=mo)
+            )
 
     # 4. PoreSpy side by side (same run)
     try:
@@ -144,14 +189,31 @@ def main(quick: bool = False) -> list[dict]:
         rows.append(_row("porespy_skipped", float("nan"), "", note=str(exc)))
         p = None
     if p is not None:
-        rows.append(_row("porespy_pseudo_gravity_density_core", p["density_core"], "",
-                         n_spheres=round(p["n_spheres"]), side_voxels=p["side"], r_voxels=5,
-                         density_all=p["density_all"]))
-        rows.append(_row("porespy_pseudo_gravity_time", p["seconds"], "s",
-                         n_spheres=round(p["n_spheres"])))
+        rows.append(
+            _row(
+                "porespy_pseudo_gravity_density_core",
+                p["density_core"],
+                "",
+                n_spheres=round(p["n_spheres"]),
+                side_voxels=p["side"],
+                r_voxels=5,
+                density_all=p["density_all"],
+            )
+        )
+        rows.append(
+            _row("porespy_pseudo_gravity_time", p["seconds"], "s", n_spheres=round(p["n_spheres"]))
+        )
         ours = next(x for x in table if x[0] == 0.0 and x[1] == 0.005)
-        rows.append(_row("voxsinter_cv0_mo0.005_time_same_run", ours[3], "s", n=n_tab,
-                         n_placed=ours[4].n, density=ours[2].density))
+        rows.append(
+            _row(
+                "voxsinter_cv0_mo0.005_time_same_run",
+                ours[3],
+                "s",
+                n=n_tab,
+                n_placed=ours[4].n,
+                density=ours[2].density,
+            )
+        )
 
     _write(rows, table, p, quick)
     _print(rows)
@@ -195,11 +257,20 @@ def _write(rows, table, p, quick):
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for mo, mk in ((0.005, "o"), (0.05, "s")):
         sel = [x for x in table if x[1] == mo]
-        ax.errorbar([x[0] for x in sel], [x[2].density for x in sel],
-                    yerr=[x[2].density_err for x in sel], marker=mk, label=f"mean overlap {mo:g}")
+        ax.errorbar(
+            [x[0] for x in sel],
+            [x[2].density for x in sel],
+            yerr=[x[2].density_err for x in sel],
+            marker=mk,
+            label=f"mean overlap {mo:g}",
+        )
     if p is not None:
-        ax.axhline(p["density_core"], color="k", ls=":",
-                   label=f"PoreSpy pseudo-gravity ({round(p['n_spheres'])} spheres)")
+        ax.axhline(
+            p["density_core"],
+            color="k",
+            ls=":",
+            label=f"PoreSpy pseudo-gravity ({round(p['n_spheres'])} spheres)",
+        )
     ax.axhspan(0.55, 0.66, color="0.9", zorder=0, label="published random packings")
     ax.set_xlabel("CV of radii")
     ax.set_ylabel("green density in RVE")

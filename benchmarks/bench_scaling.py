@@ -76,25 +76,50 @@ print("RESULT " + json.dumps(dict(seconds=statistics.median(times), warmup=warm,
 
 def settings(quick: bool) -> dict:
     if tiny():
-        return dict(pack=(200, 400), million=False, voxels=(32, 64), lpr=(200, 400),
-                    exact=(200, 400), vox_n=400, lpr_steps=2)
+        return dict(
+            pack=(200, 400),
+            million=False,
+            voxels=(32, 64),
+            lpr=(200, 400),
+            exact=(200, 400),
+            vox_n=400,
+            lpr_steps=2,
+        )
     if quick:
-        return dict(pack=(1000, 3000, 10000), million=False, voxels=(64, 128, 256),
-                    lpr=(1000, 3000), exact=(1000, 3000, 10000), vox_n=10000, lpr_steps=2)
-    return dict(pack=(1000, 3000, 10000, 100000), million=True, voxels=(64, 128, 256, 512),
-                lpr=(1000, 3000, 10000, 100000), exact=(1000, 3000, 10000, 100000),
-                vox_n=10000, lpr_steps=3)
+        return dict(
+            pack=(1000, 3000, 10000),
+            million=False,
+            voxels=(64, 128, 256),
+            lpr=(1000, 3000),
+            exact=(1000, 3000, 10000),
+            vox_n=10000,
+            lpr_steps=2,
+        )
+    return dict(
+        pack=(1000, 3000, 10000, 100000),
+        million=True,
+        voxels=(64, 128, 256, 512),
+        lpr=(1000, 3000, 10000, 100000),
+        exact=(1000, 3000, 10000, 100000),
+        vox_n=10000,
+        lpr_steps=3,
+    )
 
 
 def pack_child(n: int, out: str | None, repeats: int) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(HERE.parent) + os.pathsep + env.get("PYTHONPATH", "")
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(n), out or "", str(repeats)],
-                          capture_output=True, text=True, env=env, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(n), out or "", str(repeats)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+    )
     line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")), None)
     if proc.returncode != 0 or line is None:
         raise RuntimeError(f"packing child for n={n} failed:\n{proc.stderr[-2000:]}")
-    return json.loads(line[len("RESULT "):])
+    return json.loads(line[len("RESULT ") :])
 
 
 def exponent(sizes, seconds) -> float:
@@ -115,17 +140,51 @@ def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
         sizes.append(n)
         secs.append(r["seconds"])
         deps.append(r["deposition"])
-        rows.append(dict(name=f"pack time n={n}", value=r["seconds"], unit="s", stage="pack",
-                         size=n, n_placed=r["n_placed"], calibration_s=r["calibration"],
-                         deposition_s=r["deposition"], summary=False))
-        rows.append(dict(name=f"pack deposition time n={n}", value=r["deposition"], unit="s",
-                         stage="pack deposition", size=n, summary=False))
-        rows.append(dict(name=f"pack peak RSS n={n}", value=r["peak_kib"] / 1024, unit="MiB",
-                         stage="pack memory", size=n, increase_mib=(r["peak_kib"] - r["base_kib"])
-                         / 1024, memory_method="ru_maxrss of the child (RUSAGE_SELF at exit)",
-                         summary=False))
-        rows.append(dict(name=f"pack warm-up (JIT/cache load + pack(300)) n={n}",
-                         value=r["warmup"], unit="s", stage="pack jit", size=n, summary=False))
+        rows.append(
+            dict(
+                name=f"pack time n={n}",
+                value=r["seconds"],
+                unit="s",
+                stage="pack",
+                size=n,
+                n_placed=r["n_placed"],
+                calibration_s=r["calibration"],
+                deposition_s=r["deposition"],
+                summary=False,
+            )
+        )
+        rows.append(
+            dict(
+                name=f"pack deposition time n={n}",
+                value=r["deposition"],
+                unit="s",
+                stage="pack deposition",
+                size=n,
+                summary=False,
+            )
+        )
+        rows.append(
+            dict(
+                name=f"pack peak RSS n={n}",
+                value=r["peak_kib"] / 1024,
+                unit="MiB",
+                stage="pack memory",
+                size=n,
+                increase_mib=(r["peak_kib"] - r["base_kib"]) / 1024,
+                memory_method="ru_maxrss of the child (RUSAGE_SELF at exit)",
+                summary=False,
+            )
+        )
+        rows.append(
+            dict(
+                name=f"pack warm-up (JIT/cache load + pack(300)) n={n}",
+                value=r["warmup"],
+                unit="s",
+                stage="pack jit",
+                size=n,
+                summary=False,
+            )
+        )
     if cfg["million"]:
         n_big = 10**6
         per = secs[-1] / sizes[-1]
@@ -135,31 +194,82 @@ def bench_packing(cfg, tmp: Path) -> tuple[list[dict], dict]:
             sizes.append(n_big)
             secs.append(r["seconds"])
             deps.append(r["deposition"])
-            rows.append(dict(name=f"pack time n={n_big}", value=r["seconds"], unit="s",
-                             stage="pack", size=n_big, n_placed=r["n_placed"],
-                             calibration_s=r["calibration"], deposition_s=r["deposition"],
-                             summary=False))
-            rows.append(dict(name=f"pack deposition time n={n_big}", value=r["deposition"],
-                             unit="s", stage="pack deposition", size=n_big, summary=False))
-            rows.append(dict(name=f"pack peak RSS n={n_big}", value=r["peak_kib"] / 1024,
-                             unit="MiB", stage="pack memory", size=n_big,
-                             increase_mib=(r["peak_kib"] - r["base_kib"]) / 1024,
-                             summary=False))
+            rows.append(
+                dict(
+                    name=f"pack time n={n_big}",
+                    value=r["seconds"],
+                    unit="s",
+                    stage="pack",
+                    size=n_big,
+                    n_placed=r["n_placed"],
+                    calibration_s=r["calibration"],
+                    deposition_s=r["deposition"],
+                    summary=False,
+                )
+            )
+            rows.append(
+                dict(
+                    name=f"pack deposition time n={n_big}",
+                    value=r["deposition"],
+                    unit="s",
+                    stage="pack deposition",
+                    size=n_big,
+                    summary=False,
+                )
+            )
+            rows.append(
+                dict(
+                    name=f"pack peak RSS n={n_big}",
+                    value=r["peak_kib"] / 1024,
+                    unit="MiB",
+                    stage="pack memory",
+                    size=n_big,
+                    increase_mib=(r["peak_kib"] - r["base_kib"]) / 1024,
+                    summary=False,
+                )
+            )
         else:
-            rows.append(dict(name="pack n=1e6 skipped (predicted time)", value=pred, unit="s",
-                             note=f"predicted from n={sizes[-1]} at {per * 1e6:.0f} us/particle"
-                             f" > budget {MILLION_BUDGET:.0f} s"))
+            rows.append(
+                dict(
+                    name="pack n=1e6 skipped (predicted time)",
+                    value=pred,
+                    unit="s",
+                    note=f"predicted from n={sizes[-1]} at {per * 1e6:.0f} us/particle"
+                    f" > budget {MILLION_BUDGET:.0f} s",
+                )
+            )
     p = exponent(sizes, secs)
-    rows.append(dict(name="fitted exponent: pack time ~ n^p (total, calibration included)",
-                     value=p, unit="", stage="pack", sizes=" ".join(map(str, sizes))))
+    rows.append(
+        dict(
+            name="fitted exponent: pack time ~ n^p (total, calibration included)",
+            value=p,
+            unit="",
+            stage="pack",
+            sizes=" ".join(map(str, sizes)),
+        )
+    )
     p = exponent(sizes, deps)
-    rows.append(dict(name="fitted exponent: pack deposition time ~ n^p", value=p, unit="",
-                     stage="pack deposition", target="p <= 1.2 (local neighbour search)",
-                     passed=bool(p <= 1.2), sizes=" ".join(map(str, sizes))))
+    rows.append(
+        dict(
+            name="fitted exponent: pack deposition time ~ n^p",
+            value=p,
+            unit="",
+            stage="pack deposition",
+            target="p <= 1.2 (local neighbour search)",
+            passed=bool(p <= 1.2),
+            sizes=" ".join(map(str, sizes)),
+        )
+    )
     mem = [r for r in rows if r.get("stage") == "pack memory"]
     pm = exponent([r["size"] for r in mem], [max(r["increase_mib"], 1e-3) for r in mem])
-    rows.append(dict(name="fitted exponent: pack peak-RSS increase ~ n^p", value=pm, unit="",
-                     stage="pack memory"))
+    rows.append(
+        dict(
+            name="fitted exponent: pack peak-RSS increase ~ n^p",
+            value=pm,
+            unit="",
+            stage="pack memory",
+        )
+    )
     return rows, compacts
 
 
@@ -172,18 +282,35 @@ def bench_voxelize(cfg, compact) -> list[dict]:
     for labels in (False, True):
         sizes, secs = [], []
         for n in cfg["voxels"]:
-            t, _, _ = timed(vs.voxelize, compact, n, labels=labels, repeats=3 if n <= 128 else 1,
-                            warmup=False)
+            t, _, _ = timed(
+                vs.voxelize, compact, n, labels=labels, repeats=3 if n <= 128 else 1, warmup=False
+            )
             sizes.append(n**3)
             secs.append(t)
             kind = "labels" if labels else "solid"
-            rows.append(dict(name=f"voxelize {kind} {n}^3", value=t, unit="s",
-                             stage=f"voxelize {kind}", size=n**3, side=n,
-                             n_spheres=compact.n, summary=False))
+            rows.append(
+                dict(
+                    name=f"voxelize {kind} {n}^3",
+                    value=t,
+                    unit="s",
+                    stage=f"voxelize {kind}",
+                    size=n**3,
+                    side=n,
+                    n_spheres=compact.n,
+                    summary=False,
+                )
+            )
         p = exponent(sizes, secs)
-        rows.append(dict(name=f"fitted exponent: voxelize {kind} time ~ (N^3)^p", value=p,
-                         unit="", stage=f"voxelize {kind}", target="p <= 1.2",
-                         passed=bool(p <= 1.2)))
+        rows.append(
+            dict(
+                name=f"fitted exponent: voxelize {kind} time ~ (N^3)^p",
+                value=p,
+                unit="",
+                stage=f"voxelize {kind}",
+                target="p <= 1.2",
+                passed=bool(p <= 1.2),
+            )
+        )
     return rows
 
 
@@ -197,12 +324,19 @@ def bench_lpr(cfg, compacts) -> list[dict]:
         if len(sizes) >= 2:
             pred = secs[-1] * (c.n / sizes[-1]) ** exponent(sizes[-2:], secs[-2:])
             if pred * cfg["lpr_steps"] > LPR_BUDGET:
-                rows.append(dict(name=f"LPR step n={c.n} skipped (predicted time)", value=pred,
-                                 unit="s", note=f"{cfg['lpr_steps']} steps predicted above "
-                                 f"{LPR_BUDGET:.0f} s from the last two sizes"))
+                rows.append(
+                    dict(
+                        name=f"LPR step n={c.n} skipped (predicted time)",
+                        value=pred,
+                        unit="s",
+                        note=f"{cfg['lpr_steps']} steps predicted above "
+                        f"{LPR_BUDGET:.0f} s from the last two sizes",
+                    )
+                )
                 continue
-        run = vs.sinter_lpr(c, lazy=True, max_steps=cfg["lpr_steps"], measure="mc",
-                            n_points=1000, rng=0)
+        run = vs.sinter_lpr(
+            c, lazy=True, max_steps=cfg["lpr_steps"], measure="mc", n_points=1000, rng=0
+        )
         steps = []
         for _ in range(cfg["lpr_steps"]):
             t0 = time.perf_counter()
@@ -214,14 +348,31 @@ def bench_lpr(cfg, compacts) -> list[dict]:
         info = steps[-1][1].solve
         sizes.append(c.n)
         secs.append(later)
-        rows.append(dict(name=f"LPR step n={c.n}", value=later, unit="s", stage="lpr",
-                         size=c.n, first_step_s=steps[0][0], solver=info.solver if info else "",
-                         solve_s=info.seconds if info else float("nan"),
-                         residual=info.residual if info else float("nan"),
-                         n_contacts=steps[-1][1].n_contacts, summary=False))
+        rows.append(
+            dict(
+                name=f"LPR step n={c.n}",
+                value=later,
+                unit="s",
+                stage="lpr",
+                size=c.n,
+                first_step_s=steps[0][0],
+                solver=info.solver if info else "",
+                solve_s=info.seconds if info else float("nan"),
+                residual=info.residual if info else float("nan"),
+                n_contacts=steps[-1][1].n_contacts,
+                summary=False,
+            )
+        )
     p = exponent(sizes, secs)
-    rows.append(dict(name="fitted exponent: LPR step time ~ n^p", value=p, unit="",
-                     stage="lpr", note="solver 'auto' switches direct -> amg above 2,000 free"))
+    rows.append(
+        dict(
+            name="fitted exponent: LPR step time ~ n^p",
+            value=p,
+            unit="",
+            stage="lpr",
+            note="solver 'auto' switches direct -> amg above 2,000 free",
+        )
+    )
     return rows
 
 
@@ -236,13 +387,36 @@ def bench_exact(cfg, compacts) -> list[dict]:
         first = f if first is None else first
         sizes.append(c.n)
         secs.append(t)
-        rows.append(dict(name=f"exact measures n={c.n}", value=t, unit="s", stage="exact",
-                         size=c.n, summary=False))
+        rows.append(
+            dict(
+                name=f"exact measures n={c.n}",
+                value=t,
+                unit="s",
+                stage="exact",
+                size=c.n,
+                summary=False,
+            )
+        )
     p = exponent(sizes, secs)
-    rows.append(dict(name="fitted exponent: exact measures time ~ n^p", value=p, unit="",
-                     stage="exact", target="p <= 1.2", passed=bool(p <= 1.2)))
-    rows.append(dict(name="exact measures first call (JIT/cache load included)", value=first,
-                     unit="s", stage="exact", summary=False))
+    rows.append(
+        dict(
+            name="fitted exponent: exact measures time ~ n^p",
+            value=p,
+            unit="",
+            stage="exact",
+            target="p <= 1.2",
+            passed=bool(p <= 1.2),
+        )
+    )
+    rows.append(
+        dict(
+            name="exact measures first call (JIT/cache load included)",
+            value=first,
+            unit="s",
+            stage="exact",
+            summary=False,
+        )
+    )
     return rows
 
 
@@ -262,9 +436,14 @@ def plot(rows, path: Path) -> None:
     fits = {r["stage"]: r["value"] for r in rows if r["name"].startswith("fitted exponent")}
     for ax, stages, xl, yl in panels:
         for st in stages:
-            pts = [(r["size"], r["value"]) for r in rows
-                   if r.get("stage") == st and not r["name"].startswith("fitted")
-                   and r.get("unit") == "s" and "size" in r]
+            pts = [
+                (r["size"], r["value"])
+                for r in rows
+                if r.get("stage") == st
+                and not r["name"].startswith("fitted")
+                and r.get("unit") == "s"
+                and "size" in r
+            ]
             if not pts:
                 continue
             x, y = zip(*sorted(pts), strict=True)
@@ -273,8 +452,7 @@ def plot(rows, path: Path) -> None:
         ax.set_ylabel(yl)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    mem = [(r["size"], r["value"]) for r in rows if r.get("stage") == "pack memory"
-           and "size" in r]
+    mem = [(r["size"], r["value"]) for r in rows if r.get("stage") == "pack memory" and "size" in r]
     if mem:
         ax2 = axes[0, 0].twinx()
         x, y = zip(*sorted(mem), strict=True)
@@ -298,8 +476,14 @@ def main(quick: bool = False) -> list[dict]:
         rows += bench_voxelize(cfg, vs.Compact.load(compacts[cfg["vox_n"]]))
         rows += bench_lpr(cfg, compacts)
         rows += bench_exact(cfg, compacts)
-    rows.append(dict(name="scaling benchmark wall time", value=time.perf_counter() - t_all,
-                     unit="s", summary=False))
+    rows.append(
+        dict(
+            name="scaling benchmark wall time",
+            value=time.perf_counter() - t_all,
+            unit="s",
+            summary=False,
+        )
+    )
     write_csv("scaling", rows)
     plot(rows, RESULTS / "scaling.png")
     for r in rows:
@@ -309,7 +493,8 @@ def main(quick: bool = False) -> list[dict]:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true")
     main(quick=ap.parse_args().quick)

@@ -122,8 +122,11 @@ def _at_time(times, errs, t):
 def main(quick: bool = False) -> list[dict]:
     rows: list[dict] = []
     load = os.getloadavg()[0]
-    budgets = [10**5, 3 * 10**5, 10**6] if quick else [10**5, 3 * 10**5, 10**6, 3 * 10**6,
-                                                         10**7, 3 * 10**7]
+    budgets = (
+        [10**5, 3 * 10**5, 10**6]
+        if quick
+        else [10**5, 3 * 10**5, 10**6, 3 * 10**6, 10**7, 3 * 10**7]
+    )
     peer_max = 10**6 if quick else 3 * 10**6  # the peers only show where the gain comes from
     n_ref = 2 * 10**6 if quick else 5 * 10**7
     n_target = 10**6 if quick else 4 * 10**6
@@ -133,16 +136,36 @@ def main(quick: bool = False) -> list[dict]:
 
     sc = simple_cubic(0.6)
     rve, note = _rve(quick)
-    rows.append(dict(name="rve spheres in the box", value=rve.n, unit="spheres", case="rve",
-                     note=f"{note}; {N_RVE} requested"))
-    rows.append(dict(name="rve spheres meeting the RVE", value=int(rve.meets().sum()),
-                     unit="spheres", case="rve"))
+    rows.append(
+        dict(
+            name="rve spheres in the box",
+            value=rve.n,
+            unit="spheres",
+            case="rve",
+            note=f"{note}; {N_RVE} requested",
+        )
+    )
+    rows.append(
+        dict(
+            name="rve spheres meeting the RVE",
+            value=int(rve.meets().sum()),
+            unit="spheres",
+            case="rve",
+        )
+    )
     # ---- warm-up: numba compilation (cache=True makes later processes faster)
     t0 = time.perf_counter()
     for label in METHODS:
         _run(sc, label, 2000, 0)
-    rows.append(dict(name="compile+first call", value=time.perf_counter() - t0, unit="s",
-                     case="sc", note="numba JIT of all kernels (or cache load)"))
+    rows.append(
+        dict(
+            name="compile+first call",
+            value=time.perf_counter() - t0,
+            unit="s",
+            case="sc",
+            note="numba JIT of all kernels (or cache load)",
+        )
+    )
 
     curves = {}
     for case, comp in (("sc", sc), ("rve", rve)):
@@ -153,12 +176,26 @@ def main(quick: bool = False) -> list[dict]:
             ref, t_ref = _run(comp, "qmc", n_ref, 999)
             ref_rve = ref
             ref_note = f"qmc run of {ref.n_points} points ({t_ref:.0f} s)"
-            rows.append(dict(name="rve reference time", value=t_ref, unit="s", case=case,
-                             n_points=ref.n_points, note=note))
+            rows.append(
+                dict(
+                    name="rve reference time",
+                    value=t_ref,
+                    unit="s",
+                    case=case,
+                    n_points=ref.n_points,
+                    note=note,
+                )
+            )
             for f in FIELDS:
-                rows.append(dict(name=f"rve reference {f}", value=getattr(ref, f), unit="1/L"
-                                 if f != "vv" else "1", case=case,
-                                 rel_err=getattr(ref, f + "_err") / getattr(ref, f)))
+                rows.append(
+                    dict(
+                        name=f"rve reference {f}",
+                        value=getattr(ref, f),
+                        unit="1/L" if f != "vv" else "1",
+                        case=case,
+                        rel_err=getattr(ref, f + "_err") / getattr(ref, f),
+                    )
+                )
         for label in METHODS:
             pts = []
             for n in budgets:
@@ -168,31 +205,54 @@ def main(quick: bool = False) -> list[dict]:
                 runs = [_run(comp, label, n, 10 * k + 1) for k in range(reps)]
                 t = float(np.median([r[1] for r in runs]))
                 m = runs[0][0]
-                row = dict(name=f"{case} {label} time", value=t, unit="s", case=case,
-                           method=label, n_requested=n, n_points=m.n_points, repeats=reps,
-                           points_per_s=m.n_points / t, summary=False)
+                row = dict(
+                    name=f"{case} {label} time",
+                    value=t,
+                    unit="s",
+                    case=case,
+                    method=label,
+                    n_requested=n,
+                    n_points=m.n_points,
+                    repeats=reps,
+                    points_per_s=m.n_points / t,
+                    summary=False,
+                )
                 for f in FIELDS:
                     v = getattr(m, f)
                     row[f"{f}_rel_se"] = getattr(m, f + "_err") / v
                     # true error: rms over the repeats, relative to the reference
-                    row[f"{f}_rel_err"] = math.sqrt(np.mean(
-                        [(getattr(r[0], f) - getattr(ref, f)) ** 2 for r in runs])) / getattr(
-                        ref, f)
+                    row[f"{f}_rel_err"] = math.sqrt(
+                        np.mean([(getattr(r[0], f) - getattr(ref, f)) ** 2 for r in runs])
+                    ) / getattr(ref, f)
                 row["reference"] = ref_note
                 rows.append(row)
                 pts.append(row)
             curves[(case, label)] = pts
-            rows.append(dict(name=f"{case} {label} points per second",
-                             value=float(np.median([p["points_per_s"] for p in pts])),
-                             unit="points/s", case=case, method=label))
+            rows.append(
+                dict(
+                    name=f"{case} {label} points per second",
+                    value=float(np.median([p["points_per_s"] for p in pts])),
+                    unit="points/s",
+                    case=case,
+                    method=label,
+                )
+            )
             for t in (1.0, 10.0):
                 for f in FIELDS:
-                    e, extra = _at_time([p["value"] for p in pts],
-                                        [p[f"{f}_rel_se"] for p in pts], t)
-                    rows.append(dict(name=f"{case} {label} {f} rel. std. error at {t:g} s",
-                                     value=e, unit="1", case=case, method=label,
-                                     extrapolated=extra,
-                                     summary=label in ("mc", "qmc") and f == "vv"))
+                    e, extra = _at_time(
+                        [p["value"] for p in pts], [p[f"{f}_rel_se"] for p in pts], t
+                    )
+                    rows.append(
+                        dict(
+                            name=f"{case} {label} {f} rel. std. error at {t:g} s",
+                            value=e,
+                            unit="1",
+                            case=case,
+                            method=label,
+                            extrapolated=extra,
+                            summary=label in ("mc", "qmc") and f == "vv",
+                        )
+                    )
 
     # ---- V_V^S alone (setup + the volume estimator only): the like-for-like comparison
     vv_curves = {}
@@ -208,40 +268,94 @@ def main(quick: bool = False) -> list[dict]:
                 t = float(np.median([r[3] for r in runs]))
                 v, e, used, _ = runs[0]
                 true = math.sqrt(np.mean([(r[0] - ref_vv) ** 2 for r in runs])) / ref_vv
-                row = dict(name=f"{case} {label} vv-only time", value=t, unit="s", case=case,
-                           method=label, n_requested=n, n_points=used, repeats=reps,
-                           points_per_s=used / t, vv_rel_se=e / v, vv_rel_err=true,
-                           summary=False)
+                row = dict(
+                    name=f"{case} {label} vv-only time",
+                    value=t,
+                    unit="s",
+                    case=case,
+                    method=label,
+                    n_requested=n,
+                    n_points=used,
+                    repeats=reps,
+                    points_per_s=used / t,
+                    vv_rel_se=e / v,
+                    vv_rel_err=true,
+                    summary=False,
+                )
                 rows.append(row)
                 pts.append(row)
             vv_curves[(case, label)] = pts
-            rows.append(dict(name=f"{case} {label} vv-only points per second",
-                             value=float(np.median([p["points_per_s"] for p in pts])),
-                             unit="points/s", case=case, method=label))
+            rows.append(
+                dict(
+                    name=f"{case} {label} vv-only points per second",
+                    value=float(np.median([p["points_per_s"] for p in pts])),
+                    unit="points/s",
+                    case=case,
+                    method=label,
+                )
+            )
             for t in (1.0, 10.0):
                 e, extra = _at_time([p["value"] for p in pts], [p["vv_rel_se"] for p in pts], t)
-                rows.append(dict(name=f"{case} {label} vv-only rel. std. error at {t:g} s",
-                                 value=e, unit="1", case=case, method=label, extrapolated=extra))
+                rows.append(
+                    dict(
+                        name=f"{case} {label} vv-only rel. std. error at {t:g} s",
+                        value=e,
+                        unit="1",
+                        case=case,
+                        method=label,
+                        extrapolated=extra,
+                    )
+                )
 
     # ---- targets on the RVE
     for label in ("qmc", "mc"):
         m, t = _run(rve, label, n_target, 7)
-        rows.append(dict(name=f"rve {label} target run time", value=t, unit="s", target="< 30",
-                         passed=bool(t < 30), case="rve", method=label, n_points=m.n_points))
+        rows.append(
+            dict(
+                name=f"rve {label} target run time",
+                value=t,
+                unit="s",
+                target="< 30",
+                passed=bool(t < 30),
+                case="rve",
+                method=label,
+                n_points=m.n_points,
+            )
+        )
         for f, lim in (("vv", 1e-3), ("sv_sv", 3e-3), ("sv_ss", 3e-3)):
             rel = getattr(m, f + "_err") / getattr(m, f)
-            rows.append(dict(name=f"rve {label} {f} rel. std. error (target run)", value=rel,
-                             unit="1", target=f"< {lim:g}", passed=bool(rel < lim and t < 30),
-                             case="rve", method=label, time_s=t))
+            rows.append(
+                dict(
+                    name=f"rve {label} {f} rel. std. error (target run)",
+                    value=rel,
+                    unit="1",
+                    target=f"< {lim:g}",
+                    passed=bool(rel < lim and t < 30),
+                    case="rve",
+                    method=label,
+                    time_s=t,
+                )
+            )
     for case in ("rve", "sc"):
         for kind, cv in (("vv-only", vv_curves), ("all three", curves)):
             for t in (1.0, 10.0):
-                e_mc, x1 = _at_time([p["value"] for p in cv[(case, "mc")]],
-                                    [p["vv_rel_se"] for p in cv[(case, "mc")]], t)
-                e_q, x2 = _at_time([p["value"] for p in cv[(case, "qmc")]],
-                                   [p["vv_rel_se"] for p in cv[(case, "qmc")]], t)
-                row = dict(name=f"{case} vv accuracy gain qmc/mc at {t:g} s ({kind})",
-                           value=e_mc / e_q, unit="x", case=case, extrapolated=x1 or x2)
+                e_mc, x1 = _at_time(
+                    [p["value"] for p in cv[(case, "mc")]],
+                    [p["vv_rel_se"] for p in cv[(case, "mc")]],
+                    t,
+                )
+                e_q, x2 = _at_time(
+                    [p["value"] for p in cv[(case, "qmc")]],
+                    [p["vv_rel_se"] for p in cv[(case, "qmc")]],
+                    t,
+                )
+                row = dict(
+                    name=f"{case} vv accuracy gain qmc/mc at {t:g} s ({kind})",
+                    value=e_mc / e_q,
+                    unit="x",
+                    case=case,
+                    extrapolated=x1 or x2,
+                )
                 if case == "rve" and kind == "vv-only":
                     row.update(target=">= 5", passed=bool(e_mc / e_q >= 5))
                 rows.append(row)
@@ -290,8 +404,14 @@ def _plot(curves, vv_curves, tag):
             for f in FIELDS:
                 if label in ("mc-lines", "qmc-points") and f != "vv":
                     continue  # these peers differ from mc / qmc only in V_V^S
-                ax.loglog(t, [p[f"{f}_rel_se"] for p in pts], styles[label], color=colors[f],
-                          ms=4, label=f"{label} {f}")
+                ax.loglog(
+                    t,
+                    [p[f"{f}_rel_se"] for p in pts],
+                    styles[label],
+                    color=colors[f],
+                    ms=4,
+                    label=f"{label} {f}",
+                )
         ax.axhline(1e-3, color="k", lw=0.5, ls=":")
         ax.axhline(3e-3, color="k", lw=0.5, ls=":")
         ax.set_xlabel("wall time per call (s, loaded shared machine)")
@@ -300,9 +420,14 @@ def _plot(curves, vv_curves, tag):
     for case, mk in (("sc", "--"), ("rve", "-")):
         for label in METHODS:
             pts = vv_curves[(case, label)]
-            ax.loglog([p["value"] for p in pts], [p["vv_rel_se"] for p in pts], mk,
-                      marker={"mc": "o", "qmc": "s", "mc-lines": "^", "qmc-points": "v"}[label],
-                      ms=4, label=f"{case} {label}")
+            ax.loglog(
+                [p["value"] for p in pts],
+                [p["vv_rel_se"] for p in pts],
+                mk,
+                marker={"mc": "o", "qmc": "s", "mc-lines": "^", "qmc-points": "v"}[label],
+                ms=4,
+                label=f"{case} {label}",
+            )
     ax.axhline(1e-3, color="k", lw=0.5, ls=":")
     ax.set_xlabel("wall time per call (s, loaded shared machine)")
     ax.set_title("V_V^S alone (setup + volume estimator)")
@@ -322,8 +447,9 @@ def _print(rows):
     for r in rows:
         v = r["value"]
         vs_ = f"{v:12.4g}" if isinstance(v, float) else f"{v!s:>12s}"
-        print(f"{r['name']:58s} {vs_} {r['unit']:10s} {r.get('target', ''):>8s} "
-              f"{r.get('passed', '')}")
+        print(
+            f"{r['name']:58s} {vs_} {r['unit']:10s} {r.get('target', ''):>8s} {r.get('passed', '')}"
+        )
 
 
 if __name__ == "__main__":

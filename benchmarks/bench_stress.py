@@ -59,15 +59,34 @@ EXACT_SHIFT_BOUND = 1e-6
 
 def settings(quick: bool) -> dict:
     if tiny():
-        return dict(n_lpr=150, ratios=(1e-6, 1.0, 1e6), solvers=("direct",), timeout=10.0,
-                    eps=tuple(10.0**-k for k in (1, 8, 15)), n_shift=150, mc_points=20_000)
+        return dict(
+            n_lpr=150,
+            ratios=(1e-6, 1.0, 1e6),
+            solvers=("direct",),
+            timeout=10.0,
+            eps=tuple(10.0**-k for k in (1, 8, 15)),
+            n_shift=150,
+            mc_points=20_000,
+        )
     if quick:
-        return dict(n_lpr=300, ratios=tuple(10.0**k for k in range(-6, 7, 2)),
-                    solvers=("direct", "cg", "amg"), eps=tuple(10.0**-k for k in range(1, 16)),
-                    timeout=5.0, n_shift=1000, mc_points=200_000)
-    return dict(n_lpr=1000, ratios=tuple(10.0**k for k in range(-6, 7)),
-                solvers=("direct", "cg", "amg"), eps=tuple(10.0**-k for k in range(1, 16)),
-                timeout=30.0, n_shift=3000, mc_points=10**6)
+        return dict(
+            n_lpr=300,
+            ratios=tuple(10.0**k for k in range(-6, 7, 2)),
+            solvers=("direct", "cg", "amg"),
+            eps=tuple(10.0**-k for k in range(1, 16)),
+            timeout=5.0,
+            n_shift=1000,
+            mc_points=200_000,
+        )
+    return dict(
+        n_lpr=1000,
+        ratios=tuple(10.0**k for k in range(-6, 7)),
+        solvers=("direct", "cg", "amg"),
+        eps=tuple(10.0**-k for k in range(1, 16)),
+        timeout=30.0,
+        n_shift=3000,
+        mc_points=10**6,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -90,14 +109,20 @@ def equilibrium_residual(sol, radii) -> float:
         return 0.0
     fs = sol.force_scale
     rmed = float(np.median(radii))
-    res = max(np.max(np.linalg.norm(f[free], axis=1)) / fs,
-              np.max(np.linalg.norm(m[free], axis=1)) / (fs * rmed))
+    res = max(
+        np.max(np.linalg.norm(f[free], axis=1)) / fs,
+        np.max(np.linalg.norm(m[free], axis=1)) / (fs * rmed),
+    )
     return float(res)
 
 
 def _finite(sol) -> bool:
-    return bool(np.all(np.isfinite(sol.velocities)) and np.all(np.isfinite(sol.forces))
-                and math.isfinite(sol.dissipation) and sol.dissipation >= 0)
+    return bool(
+        np.all(np.isfinite(sol.velocities))
+        and np.all(np.isfinite(sol.forces))
+        and math.isfinite(sol.dissipation)
+        and sol.dissipation >= 0
+    )
 
 
 def _solve_case(c, ratio, solver) -> dict:
@@ -107,22 +132,39 @@ def _solve_case(c, ratio, solver) -> dict:
     try:
         sol = lpr_velocities(c, mu_n=1.0, mu_t=ratio, solver=solver)
     except LPRSolveError as exc:
-        return dict(value=float("nan"), outcome=f"raised LPRSolveError: {str(exc)[:80]}",
-                    solver_residual=exc.residual, finite=True, passed=False,
-                    seconds=time.perf_counter() - t0)
+        return dict(
+            value=float("nan"),
+            outcome=f"raised LPRSolveError: {str(exc)[:80]}",
+            solver_residual=exc.residual,
+            finite=True,
+            passed=False,
+            seconds=time.perf_counter() - t0,
+        )
     res = equilibrium_residual(sol, c.radii)
     fin = _finite(sol)
-    return dict(value=res, outcome="solved", solver_residual=sol.info.residual,
-                iterations=sol.info.iterations, finite=fin, passed=bool(fin and res <= EQ_BOUND),
-                seconds=time.perf_counter() - t0)
+    return dict(
+        value=res,
+        outcome="solved",
+        solver_residual=sol.info.residual,
+        iterations=sol.info.iterations,
+        finite=fin,
+        passed=bool(fin and res <= EQ_BOUND),
+        seconds=time.perf_counter() - t0,
+    )
 
 
 def _child(conn, c, ratio, solver):  # runs in a forked process
     try:
         conn.send(_solve_case(c, ratio, solver))
     except Exception as exc:  # report, do not hang the parent
-        conn.send(dict(value=float("nan"), outcome=f"{type(exc).__name__}: {exc}"[:120],
-                       finite=False, passed=False))
+        conn.send(
+            dict(
+                value=float("nan"),
+                outcome=f"{type(exc).__name__}: {exc}"[:120],
+                finite=False,
+                passed=False,
+            )
+        )
     conn.close()
 
 
@@ -140,8 +182,13 @@ def solve_with_timeout(c, ratio, solver, timeout: float) -> dict:
         proc.terminate()
         proc.join()
     if out is None:
-        return dict(value=float("nan"), outcome=f"no answer within {timeout:.0f} s (stopped)",
-                    finite=False, passed=False, seconds=timeout)
+        return dict(
+            value=float("nan"),
+            outcome=f"no answer within {timeout:.0f} s (stopped)",
+            finite=False,
+            passed=False,
+            seconds=timeout,
+        )
     return out
 
 
@@ -152,22 +199,34 @@ def lpr_sweep(cfg) -> list[dict]:
     rows = []
     for solver in cfg["solvers"]:
         for ratio in cfg["ratios"]:
-            row = dict(name=f"LPR mu_t/mu_n={ratio:.0e} solver={solver}", unit="relative",
-                       group="lpr sweep", solver=solver, ratio=ratio, n=c.n, summary=False)
+            row = dict(
+                name=f"LPR mu_t/mu_n={ratio:.0e} solver={solver}",
+                unit="relative",
+                group="lpr sweep",
+                solver=solver,
+                ratio=ratio,
+                n=c.n,
+                summary=False,
+            )
             row.update(solve_with_timeout(c, ratio, solver, cfg["timeout"]))
             rows.append(row)
     detail = list(rows)
     for solver in cfg["solvers"]:
         sel = [r for r in detail if r["solver"] == solver]
         vals = [r["value"] for r in sel if math.isfinite(r["value"])]
-        rows.append(dict(
-            name=f"LPR mu_t/mu_n 1e-6..1e6, solver {solver}: worst equilibrium residual",
-            value=max(vals) if vals else float("nan"), unit="relative",
-            target=f"finite, <= {EQ_BOUND:g} at every ratio", group="lpr sweep",
-            passed=all(r["passed"] for r in sel),
-            failures="; ".join(f"{r['ratio']:.0e}: {r['outcome']}" for r in sel
-                               if not r["passed"]),
-        ))
+        rows.append(
+            dict(
+                name=f"LPR mu_t/mu_n 1e-6..1e6, solver {solver}: worst equilibrium residual",
+                value=max(vals) if vals else float("nan"),
+                unit="relative",
+                target=f"finite, <= {EQ_BOUND:g} at every ratio",
+                group="lpr sweep",
+                passed=all(r["passed"] for r in sel),
+                failures="; ".join(
+                    f"{r['ratio']:.0e}: {r['outcome']}" for r in sel if not r["passed"]
+                ),
+            )
+        )
     return rows
 
 
@@ -180,14 +239,17 @@ def degenerate_scenes() -> dict:
         "exactly tangent pair": vs.Compact([[0.25, y, z], [0.75, y, z]], [0.25, 0.25]),
         "pair tangent up to rounding": vs.Compact([[0.5, y, z], [0.7, y, z]], [0.1, 0.1]),
         "small sphere almost inside (overlap 1e-9)": vs.Compact(
-            [[0.5, y, z], [0.5 + 0.15 + 1e-9, y, z]], [0.2, 0.05]),
+            [[0.5, y, z], [0.5 + 0.15 + 1e-9, y, z]], [0.2, 0.05]
+        ),
         "small sphere wholly inside": vs.Compact([[0.5, y, z], [0.6, y, z]], [0.2, 0.05]),
         "straight chain (free spin)": vs.Compact(chain, [0.1] * 5),
         "chain + isolated particles": vs.Compact(
-            [*chain, [0.3, 1.0, 1.0], [1.0, 0.2, 0.2]], [0.1] * 5 + [0.08, 0.05]),
+            [*chain, [0.3, 1.0, 1.0], [1.0, 0.2, 0.2]], [0.1] * 5 + [0.08, 0.05]
+        ),
         "two floating pairs": vs.Compact(
             [[0.2, 0.2, 0.2], [0.36, 0.2, 0.2], [0.9, 0.9, 0.9], [0.9, 0.9, 1.02]],
-            [0.1, 0.1, 0.07, 0.07]),
+            [0.1, 0.1, 0.07, 0.07],
+        ),
     }
 
 
@@ -202,9 +264,17 @@ def degenerate(cfg) -> list[dict]:
         try:
             sol = lpr_velocities(c, v0="constant", rate=1.0)
         except LPRSolveError as exc:
-            rows.append(dict(name=f"degenerate: {label}", value=float("nan"), unit="relative",
-                             target="finite, in equilibrium", passed=False, group="degenerate",
-                             outcome=f"raised LPRSolveError: {exc}"))
+            rows.append(
+                dict(
+                    name=f"degenerate: {label}",
+                    value=float("nan"),
+                    unit="relative",
+                    target="finite, in equilibrium",
+                    passed=False,
+                    group="degenerate",
+                    outcome=f"raised LPRSolveError: {exc}",
+                )
+            )
             continue
         u = sol.velocities
         fin = _finite(sol)
@@ -221,27 +291,42 @@ def degenerate(cfg) -> list[dict]:
             dv = relative_velocity(u, sol.i, sol.j, sol.normal, sol.d_ij, sol.d_ji)
             dvn = np.einsum("mk,mk->m", dv, sol.normal)
             dvt = dv - dvn[:, None] * sol.normal
-            err = float(max(np.max(np.abs(dvn + sol.v0) / sol.v0),
-                            np.max(np.linalg.norm(dvt, axis=1) / sol.v0)))
+            err = float(
+                max(
+                    np.max(np.abs(dvn + sol.v0) / sol.v0),
+                    np.max(np.linalg.norm(dvt, axis=1) / sol.v0),
+                )
+            )
             worst = max(worst, err)
             checks.append(("free pairs approach at V0 (<= 1e-8)", err <= 1e-8 and len(sol.i) == 2))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LPRBoundaryWarning)
             try:
-                run = vs.sinter_lpr(c, v0="constant", max_steps=2, until_vv=1.0, measure="mc",
-                                    n_points=1000, rng=0)
+                run = vs.sinter_lpr(
+                    c, v0="constant", max_steps=2, until_vv=1.0, measure="mc", n_points=1000, rng=0
+                )
                 last = run.last.compact
-                step_ok = bool(np.all(np.isfinite(last.centers)) and np.all(np.isfinite(
-                    last.radii)) and math.isfinite(run.last.vv))
+                step_ok = bool(
+                    np.all(np.isfinite(last.centers))
+                    and np.all(np.isfinite(last.radii))
+                    and math.isfinite(run.last.vv)
+                )
             except LPRSolveError:
                 step_ok = False
         checks.append(("sinter_lpr step finite", step_ok))
-        rows.append(dict(
-            name=f"degenerate: {label}", value=worst, unit="relative",
-            target="all checks", passed=all(ok for _, ok in checks), group="degenerate",
-            contacts=len(sol.i), held=int(sol.held.sum()),
-            checks="; ".join(f"{k}: {'ok' if ok else 'FAIL'}" for k, ok in checks),
-        ))
+        rows.append(
+            dict(
+                name=f"degenerate: {label}",
+                value=worst,
+                unit="relative",
+                target="all checks",
+                passed=all(ok for _, ok in checks),
+                group="degenerate",
+                contacts=len(sol.i),
+                held=int(sol.held.sum()),
+                checks="; ".join(f"{k}: {'ok' if ok else 'FAIL'}" for k, ok in checks),
+            )
+        )
     return rows
 
 
@@ -292,8 +377,12 @@ def geometry_sweep(cfg) -> tuple[list[dict], list[dict]]:
         # what one rounding of D (an ulp of R_i + R_j) can change each field by
         ulp = math.ulp(ri + rj)
         rmax = max(ri, rj)
-        allow = dict(contact_area=2 * math.pi * rmax * ulp, cap_height_i=2 * ulp,
-                     cap_height_j=2 * ulp, lens_volume=2 * math.pi * rmax**2 * ulp)
+        allow = dict(
+            contact_area=2 * math.pi * rmax * ulp,
+            cap_height_i=2 * ulp,
+            cap_height_j=2 * ulp,
+            lens_volume=2 * math.pi * rmax**2 * ulp,
+        )
         worst, ok, by_rounding = 0.0, True, False
         for field, want in ref.items():
             got = float(np.asarray(getattr(g, field)))
@@ -310,20 +399,38 @@ def geometry_sweep(cfg) -> tuple[list[dict], list[dict]]:
                     if within:  # explained by input rounding: report apart, not as the worst
                         continue
             worst = max(worst, err)
-        detail.append(dict(name=f"geometry {regime} Ri={ri} Rj={rj} eps={eps:.0e}",
-                           value=worst, unit="relative", group="geometry", regime=regime,
-                           ri=ri, rj=rj, eps=eps, dist=d, passed=bool(ok),
-                           within_input_rounding_only=by_rounding, summary=False))
+        detail.append(
+            dict(
+                name=f"geometry {regime} Ri={ri} Rj={rj} eps={eps:.0e}",
+                value=worst,
+                unit="relative",
+                group="geometry",
+                regime=regime,
+                ri=ri,
+                rj=rj,
+                eps=eps,
+                dist=d,
+                passed=bool(ok),
+                within_input_rounding_only=by_rounding,
+                summary=False,
+            )
+        )
     rows = []
     for regime in ("tangency", "containment, outside", "containment, inside"):
         sel = [r for r in detail if r["regime"] == regime]
-        rows.append(dict(
-            name=f"pair geometry near {regime}: worst relative error vs 60-digit oracle "
-                 "(fields within one rounding of D set apart)",
-            value=max(r["value"] for r in sel), unit="relative", group="geometry",
-            target=f"finite, >= 0, <= {GEOM_BOUND:g} (or within one rounding of D)",
-            passed=all(r["passed"] for r in sel), cases=len(sel),
-            cases_within_input_rounding_only=sum(r["within_input_rounding_only"] for r in sel)))
+        rows.append(
+            dict(
+                name=f"pair geometry near {regime}: worst relative error vs 60-digit oracle "
+                "(fields within one rounding of D set apart)",
+                value=max(r["value"] for r in sel),
+                unit="relative",
+                group="geometry",
+                target=f"finite, >= 0, <= {GEOM_BOUND:g} (or within one rounding of D)",
+                passed=all(r["passed"] for r in sel),
+                cases=len(sel),
+                cases_within_input_rounding_only=sum(r["within_input_rounding_only"] for r in sel),
+            )
+        )
     return rows, detail
 
 
@@ -360,13 +467,24 @@ def translation(cfg) -> list[dict]:
             worst = max(changes)
             digits = 16.0 if worst == 0 else min(16.0, -math.log10(worst))
             bound = "1e-6" if method == "exact" else "0.1 standard error"
-            rows.append(dict(
-                name=f"translation by {shift:.0e}: {method} measures, worst relative change",
-                value=float(worst), unit="relative", group="translation", method=method,
-                shift=shift, digits_surviving=round(digits, 1), target=f"< {bound}",
-                passed=bool(all(ch < b for ch, b in zip(changes, bounds, strict=True))),
-                n=c.n, n_points=cfg["mc_points"] if method == "mc" else 0,
-                vv_change=changes[0], sv_sv_change=changes[1], sv_ss_change=changes[2]))
+            rows.append(
+                dict(
+                    name=f"translation by {shift:.0e}: {method} measures, worst relative change",
+                    value=float(worst),
+                    unit="relative",
+                    group="translation",
+                    method=method,
+                    shift=shift,
+                    digits_surviving=round(digits, 1),
+                    target=f"< {bound}",
+                    passed=bool(all(ch < b for ch, b in zip(changes, bounds, strict=True))),
+                    n=c.n,
+                    n_points=cfg["mc_points"] if method == "mc" else 0,
+                    vv_change=changes[0],
+                    sv_sv_change=changes[1],
+                    sv_ss_change=changes[2],
+                )
+            )
     return rows
 
 
@@ -379,8 +497,9 @@ def pass_table(rows) -> str:
         if r.get("target"):
             v = r["value"]
             v = f"{v:.3g}" if isinstance(v, float) else str(v)
-            lines.append(f"| {r['name']} | {v} | {r['target']} | "
-                         f"{'pass' if r['passed'] else 'FAIL'} |")
+            lines.append(
+                f"| {r['name']} | {v} | {r['target']} | {'pass' if r['passed'] else 'FAIL'} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -393,13 +512,23 @@ def plot(lpr_rows, geom_detail, path: Path) -> None:
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for solver in sorted({r["solver"] for r in lpr_rows if "solver" in r and "ratio" in r}):
         sel = [r for r in lpr_rows if r.get("solver") == solver and "ratio" in r]
-        a1.loglog([r["ratio"] for r in sel], [max(r["value"], 1e-18) if
-                                              math.isfinite(r["value"]) else np.nan for r in sel],
-                  "o-", label=solver)
+        a1.loglog(
+            [r["ratio"] for r in sel],
+            [max(r["value"], 1e-18) if math.isfinite(r["value"]) else np.nan for r in sel],
+            "o-",
+            label=solver,
+        )
         bad = [r["ratio"] for r in sel if not r["passed"]]
         if bad:
-            a1.loglog(bad, [1.0] * len(bad), "x", ms=9, mew=2,
-                      color=a1.get_lines()[-1].get_color(), label=f"{solver}: failed / stopped")
+            a1.loglog(
+                bad,
+                [1.0] * len(bad),
+                "x",
+                ms=9,
+                mew=2,
+                color=a1.get_lines()[-1].get_color(),
+                label=f"{solver}: failed / stopped",
+            )
     a1.axhline(EQ_BOUND, color="k", ls=":", label="bound")
     a1.set_xlabel("mu_t / mu_n")
     a1.set_ylabel("equilibrium residual (relative; x at 1 = no solution)")
@@ -407,8 +536,13 @@ def plot(lpr_rows, geom_detail, path: Path) -> None:
     a1.legend(fontsize=8)
     for regime in ("tangency", "containment, outside", "containment, inside"):
         sel = [r for r in geom_detail if r["regime"] == regime and r["eps"] > 0]
-        a2.loglog([r["eps"] for r in sel], [max(r["value"], 1e-18) for r in sel], "o",
-                  label=regime, alpha=0.7)
+        a2.loglog(
+            [r["eps"] for r in sel],
+            [max(r["value"], 1e-18) for r in sel],
+            "o",
+            label=regime,
+            alpha=0.7,
+        )
     a2.axhline(GEOM_BOUND, color="k", ls=":", label="bound")
     a2.set_xlabel("eps (distance from the regime boundary)")
     a2.set_ylabel("worst relative error vs 60-digit oracle (1e-18 = exact)")
@@ -438,7 +572,8 @@ def main(quick: bool = False) -> list[dict]:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true")
     main(quick=ap.parse_args().quick)

@@ -86,17 +86,27 @@ def backend_rows(solid, repeats):
         tt = _median_time(lambda b=name: [vs.tessellate(p, backend=b) for p in planes], repeats)
         times[name] = t
         rows.append(dict(name=f"distance_{name}_{n}x{n}", value=t * 1e3, unit="ms/section"))
-        rows.append(dict(name=f"tessellate_{name}_{n}x{n}", value=tt / len(planes) * 1e3,
-                         unit="ms/section"))
+        rows.append(
+            dict(name=f"tessellate_{name}_{n}x{n}", value=tt / len(planes) * 1e3, unit="ms/section")
+        )
     # the two backends must give identical cells
     if edt is not None:
         same = all(
-            np.array_equal(vs.tessellate(p, backend="edt").cell_labels,
-                           vs.tessellate(p, backend="scipy").cell_labels)
+            np.array_equal(
+                vs.tessellate(p, backend="edt").cell_labels,
+                vs.tessellate(p, backend="scipy").cell_labels,
+            )
             for p in planes
         )
-        rows.append(dict(name="backends_identical_cells", value=bool(same), unit="",
-                         target="identical", passed=bool(same)))
+        rows.append(
+            dict(
+                name="backends_identical_cells",
+                value=bool(same),
+                unit="",
+                target="identical",
+                passed=bool(same),
+            )
+        )
         faster = min(times, key=times.get)
         rows.append(dict(name="faster_distance_backend", value=faster, unit=""))
     return rows
@@ -148,21 +158,36 @@ def main(quick: bool = False) -> list[dict]:
     n_sec = len(cells.sections)
     label = f"tessellate_{n_sec}_sections_{n_time}^3"
     if n_time == 512:
-        rows.append(dict(name=label, value=t_sections, unit="s", target=f"< {TARGET_SECONDS:g} s",
-                         passed=bool(t_sections < TARGET_SECONDS), load_average=load,
-                         cpu_s=cpu_sections))
+        rows.append(
+            dict(
+                name=label,
+                value=t_sections,
+                unit="s",
+                target=f"< {TARGET_SECONDS:g} s",
+                passed=bool(t_sections < TARGET_SECONDS),
+                load_average=load,
+                cpu_s=cpu_sections,
+            )
+        )
     else:
-        rows.append(dict(name=label, value=t_sections, unit="s", load_average=load,
-                         cpu_s=cpu_sections))
+        rows.append(
+            dict(name=label, value=t_sections, unit="s", load_average=load, cpu_s=cpu_sections)
+        )
     rows.append(dict(name=f"{label}_cpu", value=cpu_sections, unit="s (process CPU time)"))
     rows.append(dict(name=f"cells_{n_time}^3_vv0.90", value=cells.n, unit="cells"))
-    rows.append(dict(name=f"ca_sum_equals_sa_{n_time}^3",
-                     value=bool(np.isclose(cells.total_ca,
-                                           cells.section_areas[cells.section_has_pores].sum())),
-                     unit=""))
+    rows.append(
+        dict(
+            name=f"ca_sum_equals_sa_{n_time}^3",
+            value=bool(
+                np.isclose(cells.total_ca, cells.section_areas[cells.section_has_pores].sum())
+            ),
+            unit="",
+        )
+    )
     sec = np.ascontiguousarray(solid[n_time // 2])
-    fig = plot.plot_section_cells(sec, vs.tessellate(sec),
-                                  title=f"z = {n_time // 2} of {n_time}^3, V_V = 0.90")
+    fig = plot.plot_section_cells(
+        sec, vs.tessellate(sec), title=f"z = {n_time // 2} of {n_time}^3, V_V = 0.90"
+    )
     fig.savefig(RESULTS / "tessellation_section.png", dpi=110)
     del solid, cells
 
@@ -177,13 +202,23 @@ def main(quick: bool = False) -> list[dict]:
             vv_vox[kind].append(float(img.mean()))
             t0 = time.perf_counter()
             tables[kind].append(vs.tessellate_sections(img, every=every_series))
-            rows.append(dict(name=f"{kind}_vv{target:.2f}_tessellate_time",
-                             value=time.perf_counter() - t0, unit="s"))
+            rows.append(
+                dict(
+                    name=f"{kind}_vv{target:.2f}_tessellate_time",
+                    value=time.perf_counter() - t0,
+                    unit="s",
+                )
+            )
     allx = np.concatenate([np.log10(t.ca_sa) for ts in tables.values() for t in ts if t.n])
     # one common range for every map (quarter decades around all cells of both series)
     ca_range = (10 ** (np.floor(allx.min() * 4) / 4), 10 ** (np.ceil(allx.max() * 4) / 4))
-    rows.append(dict(name="map_log_ca_range", value=f"{np.log10(ca_range[0]):.2f}.."
-                     f"{np.log10(ca_range[1]):.2f}", unit="log10(CA/SA)"))
+    rows.append(
+        dict(
+            name="map_log_ca_range",
+            value=f"{np.log10(ca_range[0]):.2f}..{np.log10(ca_range[1]):.2f}",
+            unit="log10(CA/SA)",
+        )
+    )
     paths = {}
     for kind in tables:
         maps = [
@@ -194,12 +229,27 @@ def main(quick: bool = False) -> list[dict]:
         paths[kind] = (path, maps)
         for target, m, t in zip(SERIES_VV, maps, tables[kind]):
             pk = m.peak_smoothed or (float("nan"), float("nan"))
-            rows.append(dict(name=f"{kind}_vv{target:.2f}_cells", value=t.n, unit="cells",
-                             voxel_vv=m.vv, outside_saf_range=m.n_outside,
-                             peak_log_ca_sa=pk[0], peak_saf=pk[1],
-                             raw_peak_log_ca_sa=(m.peak or pk)[0], raw_peak_saf=(m.peak or pk)[1]))
-        rows.append(dict(name=f"{kind}_peak_moves", value=" ".join(path.moves), unit="",
-                         directions=" ".join(path.directions)))
+            rows.append(
+                dict(
+                    name=f"{kind}_vv{target:.2f}_cells",
+                    value=t.n,
+                    unit="cells",
+                    voxel_vv=m.vv,
+                    outside_saf_range=m.n_outside,
+                    peak_log_ca_sa=pk[0],
+                    peak_saf=pk[1],
+                    raw_peak_log_ca_sa=(m.peak or pk)[0],
+                    raw_peak_saf=(m.peak or pk)[1],
+                )
+            )
+        rows.append(
+            dict(
+                name=f"{kind}_peak_moves",
+                value=" ".join(path.moves),
+                unit="",
+                directions=" ".join(path.directions),
+            )
+        )
         fig = Figure(figsize=(16, 4), layout="constrained")
         axes = fig.subplots(1, len(maps))
         for ax, m in zip(axes, maps):

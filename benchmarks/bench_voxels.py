@@ -126,8 +126,9 @@ def main(quick: bool = False) -> list[dict]:
     compact = vs.pack(n_req, cv=0.24, mean_overlap=0.005, rng=1)
     t_pack = time.perf_counter() - t0
     n_rve = int(np.count_nonzero(compact.meets()))
-    rows.append(_row("compact_spheres", compact.n, "spheres", requested=n_req, in_rve=n_rve,
-                     seconds=t_pack))
+    rows.append(
+        _row("compact_spheres", compact.n, "spheres", requested=n_req, in_rve=n_rve, seconds=t_pack)
+    )
     exact = vs.sphere_measures(compact, method="exact")
     for f in FIELDS:
         rows.append(_row(f"exact_{f}", getattr(exact, f), "1/RVE" if f != "vv" else "1"))
@@ -155,9 +156,18 @@ def main(quick: bool = False) -> list[dict]:
             key = f"voxels-{d}"
             series.setdefault(key, []).append((t_vox + t_m, err))
             for f in FIELDS:
-                rows.append(_row(f"{key}_{n}_{f}_error", err[f], "abs" if f == "vv" else "rel",
-                                 method=key, resolution=n, seconds=t_vox + t_m,
-                                 estimate=getattr(m, f), std_error=getattr(m, f + "_err")))
+                rows.append(
+                    _row(
+                        f"{key}_{n}_{f}_error",
+                        err[f],
+                        "abs" if f == "vv" else "rel",
+                        method=key,
+                        resolution=n,
+                        seconds=t_vox + t_m,
+                        estimate=getattr(m, f),
+                        std_error=getattr(m, f + "_err"),
+                    )
+                )
         del lab
     budgets = (10**4, 10**5) if quick else (10**4, 10**5, 10**6, 10**7)
     for method in ("mc", "qmc"):
@@ -168,10 +178,18 @@ def main(quick: bool = False) -> list[dict]:
             err = _errors(m, exact)
             series.setdefault(method, []).append((t, err))
             for f in FIELDS:
-                rows.append(_row(f"{method}_{npts}_{f}_error", err[f],
-                                 "abs" if f == "vv" else "rel", method=method, n_points=npts,
-                                 seconds=t, estimate=getattr(m, f),
-                                 std_error=getattr(m, f + "_err")))
+                rows.append(
+                    _row(
+                        f"{method}_{npts}_{f}_error",
+                        err[f],
+                        "abs" if f == "vv" else "rel",
+                        method=method,
+                        n_points=npts,
+                        seconds=t,
+                        estimate=getattr(m, f),
+                        std_error=getattr(m, f + "_err"),
+                    )
+                )
 
     # 2. voxelize speed (512^3 targets; quick: 128^3, no target)
     n = 128 if quick else 512
@@ -198,8 +216,9 @@ def main(quick: bool = False) -> list[dict]:
         )
         rows.append(_row(f"porespy_{n}_seconds", t_ps, "s"))
         rows.append(_row(f"porespy_{n}_time_ratio", t_ps / t_ours, "x (porespy / ours)"))
-        rows.append(_row(f"porespy_{n}_voxel_agreement", agree, "fraction",
-                         best_one_voxel_shift=shifted))
+        rows.append(
+            _row(f"porespy_{n}_voxel_agreement", agree, "fraction", best_one_voxel_shift=shifted)
+        )
         rows.append(_row(f"porespy_{n}_vv_minus_exact", ps_img.mean() - exact.vv, "abs"))
         # the same spheres rounded as PoreSpy rounds them (centres to voxel centres, radii to
         # whole voxels), rendered by voxelize: what is left is the inclusion rule (PoreSpy
@@ -216,10 +235,24 @@ def main(quick: bool = False) -> list[dict]:
     solid = vs.voxelize(compact, n_mc)
     t_mc, _, sv_mc = timed(marching_cubes_sv, solid, 1.0 / n_mc, repeats=1)
     t_l, _, m13 = timed(_quiet_measures, solid, spacing=1.0 / n_mc, directions=13, repeats=1)
-    rows.append(_row(f"marching_cubes_{n_mc}_sv_sv_error", abs(sv_mc / exact.sv_sv - 1), "rel",
-                     seconds=t_mc, estimate=sv_mc))
-    rows.append(_row(f"lines13_{n_mc}_sv_sv_error", abs(m13.sv_sv / exact.sv_sv - 1), "rel",
-                     seconds=t_l, estimate=m13.sv_sv))
+    rows.append(
+        _row(
+            f"marching_cubes_{n_mc}_sv_sv_error",
+            abs(sv_mc / exact.sv_sv - 1),
+            "rel",
+            seconds=t_mc,
+            estimate=sv_mc,
+        )
+    )
+    rows.append(
+        _row(
+            f"lines13_{n_mc}_sv_sv_error",
+            abs(m13.sv_sv / exact.sv_sv - 1),
+            "rel",
+            seconds=t_l,
+            estimate=m13.sv_sv,
+        )
+    )
 
     write_csv("voxels", rows)
     _plot(series, quick)
@@ -241,12 +274,15 @@ def _plot(series, quick):
             e = [max(p[1][f], 1e-9) for p in pts]
             ax.loglog(t, e, marks.get(key, "x-"), label=key)
         ax.set_xlabel("seconds")
-        ax.set_ylabel({"vv": "|V_V error|", "sv_sv": "|S_V^SV rel. error|",
-                       "sv_ss": "|S_V^SS rel. error|"}[f])
+        ax.set_ylabel(
+            {"vv": "|V_V error|", "sv_sv": "|S_V^SV rel. error|", "sv_ss": "|S_V^SS rel. error|"}[f]
+        )
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend()
-    fig.suptitle("voxel stereology vs sphere Monte Carlo, error against run time"
-                 + (" (quick)" if quick else ""))
+    fig.suptitle(
+        "voxel stereology vs sphere Monte Carlo, error against run time"
+        + (" (quick)" if quick else "")
+    )
     fig.tight_layout()
     RESULTS.mkdir(parents=True, exist_ok=True)
     fig.savefig(RESULTS / ("voxels_error_quick.png" if quick else "voxels_error.png"), dpi=110)
@@ -258,8 +294,7 @@ def _print(rows):
     for r in rows:
         s = r.get("seconds", "")
         s = f"{s:9.3f}" if isinstance(s, float) else f"{s!s:>9s}"
-        print(f"{r['name']:44s} {r['value']:12.5g} {r['unit']:18s} {s} {r['target']} "
-              f"{r['passed']}")
+        print(f"{r['name']:44s} {r['value']:12.5g} {r['unit']:18s} {s} {r['target']} {r['passed']}")
 
 
 if __name__ == "__main__":

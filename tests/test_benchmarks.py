@@ -32,12 +32,27 @@ def _num(x: str) -> float:
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("bench_results")
-    env = dict(os.environ, VOXSINTER_BENCH_TINY="1", VOXSINTER_BENCH_RESULTS=str(out),
-               MPLBACKEND="Agg")
+    env = dict(
+        os.environ, VOXSINTER_BENCH_TINY="1", VOXSINTER_BENCH_RESULTS=str(out), MPLBACKEND="Agg"
+    )
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks", "--quick", "--only", "error_vs_time", "scaling",
-         "stress"],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600, check=False)
+        [
+            sys.executable,
+            "-m",
+            "benchmarks",
+            "--quick",
+            "--only",
+            "error_vs_time",
+            "scaling",
+            "stress",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out
 

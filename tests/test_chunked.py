@@ -55,8 +55,10 @@ def _oracle(compact, shape, labels):
     w = compact.rve
     nz, ny, nx = shape
     h = (w[1] - w[0]) / np.array([nx, ny, nz])
-    z, y, x = np.meshgrid(*(w[0][a] + (np.arange(n) + 0.5) * h[a]
-                            for a, n in ((2, nz), (1, ny), (0, nx))), indexing="ij")
+    z, y, x = np.meshgrid(
+        *(w[0][a] + (np.arange(n) + 0.5) * h[a] for a, n in ((2, nz), (1, ny), (0, nx))),
+        indexing="ij",
+    )
     best = np.full(shape, np.inf)
     lab = np.zeros(shape, np.int32)
     for s, (c, r) in enumerate(zip(compact.centers, compact.radii)):
@@ -105,8 +107,16 @@ def test_block_lists_cover_every_solid_voxel(compact):
     lo = compact.rve[0]
     h = (compact.rve[1] - compact.rve[0]) / np.array(SHAPE[::-1])
     chunks = ((5, 5, 5, 4), (8, 8, 7), (3,) * 5 + (2,))
-    ptr, sph = _block_lists(c[:, 0].copy(), c[:, 1].copy(), c[:, 2].copy(),
-                            compact.radii[idx].copy(), lo, h, SHAPE, chunks)
+    ptr, sph = _block_lists(
+        c[:, 0].copy(),
+        c[:, 1].copy(),
+        c[:, 2].copy(),
+        compact.radii[idx].copy(),
+        lo,
+        h,
+        SHAPE,
+        chunks,
+    )
     lab = _oracle(compact, SHAPE, True)
     bounds = [np.concatenate([[0], np.cumsum(ch)]) for ch in chunks]
     pos = {int(s): q for q, s in enumerate(idx)}
@@ -114,12 +124,15 @@ def test_block_lists_cover_every_solid_voxel(compact):
     for bz in range(4):
         for by in range(3):
             for bx in range(6):
-                blk = lab[bounds[0][bz]:bounds[0][bz + 1], bounds[1][by]:bounds[1][by + 1],
-                          bounds[2][bx]:bounds[2][bx + 1]]
+                blk = lab[
+                    bounds[0][bz] : bounds[0][bz + 1],
+                    bounds[1][by] : bounds[1][by + 1],
+                    bounds[2][bx] : bounds[2][bx + 1],
+                ]
                 owners = {pos[int(v) - 1] for v in np.unique(blk) if v}
-                cand = set(sph[ptr[q]:ptr[q + 1]].tolist())
+                cand = set(sph[ptr[q] : ptr[q + 1]].tolist())
                 assert owners <= cand
-                assert list(sph[ptr[q]:ptr[q + 1]]) == sorted(cand)  # compact order kept
+                assert list(sph[ptr[q] : ptr[q + 1]]) == sorted(cand)  # compact order kept
                 q += 1
 
 
@@ -138,8 +151,10 @@ def test_chunked_measures_identical(compact, labels, directions):
     sp = (0.7, 1.0, 1.3)
     m_ref = image_measures(ref, spacing=sp, directions=directions)
     for chunks in [c for c in CHUNKS if c != (1, 1, 17)]:  # (1, 1, 17): 437 tiny blocks, slow
-        for lazy in (da.from_array(ref, chunks=chunks),
-                     voxelize(compact, SHAPE, labels=labels, chunks=chunks)):
+        for lazy in (
+            da.from_array(ref, chunks=chunks),
+            voxelize(compact, SHAPE, labels=labels, chunks=chunks),
+        ):
             _same(image_measures(lazy, spacing=sp, directions=directions), m_ref)
 
 
@@ -207,7 +222,11 @@ def test_tessellate_sections_dask_identical():
     for f in ("ca", "pa", "saf", "sa", "section", "label", "touches_edge", "section_areas"):
         assert np.array_equal(getattr(t, f), getattr(t_ref, f)), f
     assert (t.total_ca, t.total_pa, t.n_total, t.n_edge) == (
-        t_ref.total_ca, t_ref.total_pa, t_ref.n_total, t_ref.n_edge)
+        t_ref.total_ca,
+        t_ref.total_pa,
+        t_ref.n_total,
+        t_ref.n_edge,
+    )
 
 
 @pytest.mark.parametrize("labels", [False, True])
@@ -246,8 +265,9 @@ def test_tiff_by_slabs_equals_in_memory(tmp_path, compact, labels):
     sp = voxel_spacing(compact.rve, SHAPE)
     ref = voxelize(compact, SHAPE, labels=labels)
     write_tiff(tmp_path / "mem.tif", ref, spacing=sp)
-    write_tiff(tmp_path / "lazy.tif", voxelize(compact, SHAPE, labels=labels, chunks=(3, 8, 8)),
-               spacing=sp)
+    write_tiff(
+        tmp_path / "lazy.tif", voxelize(compact, SHAPE, labels=labels, chunks=(3, 8, 8)), spacing=sp
+    )
     a, spa = read_tiff(tmp_path / "mem.tif")
     b, spb = read_tiff(tmp_path / "lazy.tif")
     assert b.dtype == a.dtype and np.array_equal(a, b) and np.array_equal(b, ref)
@@ -259,9 +279,12 @@ def test_local_cluster_two_workers(compact):
     distributed = pytest.importorskip("distributed")
     ref = voxelize(compact, SHAPE, labels=True)
     m_ref = image_measures(ref, directions=13)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         lazy = voxelize(compact, SHAPE, labels=True, chunks=(5, 12, 9), client=client)
         graph = dict(lazy.__dask_graph__())
         assert not any(isinstance(v, _SphereData) for v in graph.values())  # scattered
@@ -281,9 +304,12 @@ def test_local_cluster_worker_processes(compact):
     distributed = pytest.importorskip("distributed")
     ref = voxelize(compact, SHAPE, labels=True)
     m_ref = image_measures(ref, directions=13)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         lazy = voxelize(compact, SHAPE, labels=True, chunks=(7, 23, 6), client=client)
         assert np.array_equal(client.compute(lazy).result(), ref)
         _same(image_measures(lazy, directions=13, client=client), m_ref)

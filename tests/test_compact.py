@@ -131,8 +131,16 @@ def test_load_refuses_bad_files(tmp_path):
         Compact.load(other)
     newer = tmp_path / "newer.npz"
     c = random_compact()
-    np.savez(newer, format="voxsinter.compact", format_version=np.int64(FORMAT_VERSION + 1),
-             centers=c.centers, radii=c.radii, box=c.box, rve=c.rve, info=np.str_("{}"))
+    np.savez(
+        newer,
+        format="voxsinter.compact",
+        format_version=np.int64(FORMAT_VERSION + 1),
+        centers=c.centers,
+        radii=c.radii,
+        box=c.box,
+        rve=c.rve,
+        info=np.str_("{}"),
+    )
     with pytest.raises(ValueError, match="version"):
         Compact.load(newer)
     corrupt = tmp_path / "corrupt.npz"
@@ -140,13 +148,29 @@ def test_load_refuses_bad_files(tmp_path):
     with pytest.raises(ValueError, match="readable"):
         Compact.load(corrupt)
     bad_info = tmp_path / "badinfo.npz"
-    np.savez(bad_info, format="voxsinter.compact", format_version=np.int64(1),
-             centers=c.centers, radii=c.radii, box=c.box, rve=c.rve, info=np.str_("{not json"))
+    np.savez(
+        bad_info,
+        format="voxsinter.compact",
+        format_version=np.int64(1),
+        centers=c.centers,
+        radii=c.radii,
+        box=c.box,
+        rve=c.rve,
+        info=np.str_("{not json"),
+    )
     with pytest.raises(ValueError):
         Compact.load(bad_info)
     bad_data = tmp_path / "baddata.npz"
-    np.savez(bad_data, format="voxsinter.compact", format_version=np.int64(1),
-             centers=c.centers, radii=-c.radii, box=c.box, rve=c.rve, info=np.str_("{}"))
+    np.savez(
+        bad_data,
+        format="voxsinter.compact",
+        format_version=np.int64(1),
+        centers=c.centers,
+        radii=-c.radii,
+        box=c.box,
+        rve=c.rve,
+        info=np.str_("{}"),
+    )
     with pytest.raises(ValueError, match="radii"):
         Compact.load(bad_data)
     npy = tmp_path / "array.npy"
@@ -263,10 +287,14 @@ def test_agglomerate_lowers_green_density():
     assert after.density < before.density - 3 * (before.density_err + after.density_err)
 
 
-@pytest.mark.parametrize("kwargs, name", [(dict(n_voids=-1), "n_voids"),
-                                          (dict(n_voids=3, void_radius=-0.1), "void_radius"),
-                                          (dict(n_voids=3, void_radius=float("nan")),
-                                           "void_radius")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(n_voids=-1), "n_voids"),
+        (dict(n_voids=3, void_radius=-0.1), "void_radius"),
+        (dict(n_voids=3, void_radius=float("nan")), "void_radius"),
+    ],
+)
 def test_agglomerate_bad_input(kwargs, name):
     with pytest.raises(ValueError, match=name):
         agglomerate(random_compact(10), **kwargs)

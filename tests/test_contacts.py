@@ -26,8 +26,9 @@ def random_spheres(rng, n, cv):
     return c, r
 
 
-@pytest.mark.parametrize(("n", "cv", "skin"), [(50, 0.0, 0.0), (300, 0.3, 0.0), (300, 1.0, 0.0),
-                                               (200, 0.3, 0.02)])
+@pytest.mark.parametrize(
+    ("n", "cv", "skin"), [(50, 0.0, 0.0), (300, 0.3, 0.0), (300, 1.0, 0.0), (200, 0.3, 0.02)]
+)
 def test_against_brute_force(n, cv, skin):
     rng = np.random.default_rng(n + int(10 * cv))
     c, r = random_spheres(rng, n, cv)
@@ -62,10 +63,10 @@ def test_coordination_and_adjacency():
     indptr, nbr, pair = con.adjacency()
     assert indptr.shape == (201,) and indptr[-1] == 2 * len(con)
     for k in range(200):
-        got = nbr[indptr[k]:indptr[k + 1]]
+        got = nbr[indptr[k] : indptr[k + 1]]
         assert set(got.tolist()) == nbrs[k]
         assert np.all(np.diff(got) > 0)  # sorted, no duplicates
-        rows = pair[indptr[k]:indptr[k + 1]]
+        rows = pair[indptr[k] : indptr[k + 1]]
         # each row names the pair (k, neighbour)
         assert np.all(np.minimum(con.i[rows], con.j[rows]) == np.minimum(k, got))
         assert np.all(np.maximum(con.i[rows], con.j[rows]) == np.maximum(k, got))

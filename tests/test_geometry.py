@@ -72,8 +72,17 @@ def test_plane_behind_small_centre():
 def test_apart_and_tangent(dist):
     g = pair_geometry(1.0, 1.0, dist)
     assert f(g.d_ij) == pytest.approx(dist / 2)
-    for name in ("contact_radius", "contact_area", "cap_height_i", "cap_height_j",
-                 "cap_volume_i", "cap_volume_j", "cap_area_i", "cap_area_j", "lens_volume"):
+    for name in (
+        "contact_radius",
+        "contact_area",
+        "cap_height_i",
+        "cap_height_j",
+        "cap_volume_i",
+        "cap_volume_j",
+        "cap_area_i",
+        "cap_area_j",
+        "lens_volume",
+    ):
         assert f(getattr(g, name)) == 0.0, name
     assert not bool(g.overlapping) and not bool(g.contained)
 
@@ -137,8 +146,19 @@ def test_near_concentric_stays_finite():
         assert f(g.lens_volume) == pytest.approx(4 / 3 * PI / 8)
 
 
-PairFields = ("d_ij", "d_ji", "contact_radius", "contact_area", "cap_height_i", "cap_height_j",
-              "cap_area_i", "cap_area_j", "cap_volume_i", "cap_volume_j", "lens_volume")
+PairFields = (
+    "d_ij",
+    "d_ji",
+    "contact_radius",
+    "contact_area",
+    "cap_height_i",
+    "cap_height_j",
+    "cap_area_i",
+    "cap_area_j",
+    "cap_volume_i",
+    "cap_volume_j",
+    "lens_volume",
+)
 
 
 def test_vectorised_and_broadcast():
@@ -149,9 +169,10 @@ def test_vectorised_and_broadcast():
     assert g.contact_radius[1, 3] == pytest.approx(f(one.contact_radius))
 
 
-@pytest.mark.parametrize(("ri", "rj", "dist"), [(0.0, 1.0, 1.0), (1.0, -1.0, 1.0),
-                                                 (1.0, 1.0, -0.1), (1.0, np.nan, 1.0),
-                                                 (np.inf, 1.0, 1.0)])
+@pytest.mark.parametrize(
+    ("ri", "rj", "dist"),
+    [(0.0, 1.0, 1.0), (1.0, -1.0, 1.0), (1.0, 1.0, -0.1), (1.0, np.nan, 1.0), (np.inf, 1.0, 1.0)],
+)
 def test_bad_input(ri, rj, dist):
     with pytest.raises(ValueError):
         pair_geometry(ri, rj, dist)
@@ -183,8 +204,9 @@ def _num_cap_volume(ri, rj, dist):
         rho = 0.5 * math.sqrt(rho2)
         return PI * rho2 if _pow(x, rho, dist, rj) < _pow(x, rho, 0.0, ri) else 0.0
 
-    val, _ = integrate.quad(section, -ri, ri, limit=500, epsabs=1e-13, epsrel=1e-11,
-                            points=_breaks(ri, rj, dist))
+    val, _ = integrate.quad(
+        section, -ri, ri, limit=500, epsabs=1e-13, epsrel=1e-11, points=_breaks(ri, rj, dist)
+    )
     return val
 
 
@@ -201,8 +223,9 @@ def _num_cap_area(ri, rj, dist):
         return 2 * PI * ri * ri * math.sin(t) if _pow(x, rho, dist, rj) < 0 else 0.0
 
     brk = [math.acos(x / ri) for x in _breaks(ri, rj, dist) or []]
-    val, _ = integrate.quad(ring, 0.0, PI, limit=500, epsabs=1e-13, epsrel=1e-11,
-                            points=sorted(brk) or None)
+    val, _ = integrate.quad(
+        ring, 0.0, PI, limit=500, epsabs=1e-13, epsrel=1e-11, points=sorted(brk) or None
+    )
     return val
 
 
@@ -212,8 +235,9 @@ def _num_lens(ri, rj, dist):
         b = rj * rj - (x - dist) ** 2
         return PI * max(0.0, min(a, b))
 
-    val, _ = integrate.quad(section, -ri, ri, limit=500, epsabs=1e-13, epsrel=1e-11,
-                            points=_breaks(ri, rj, dist))
+    val, _ = integrate.quad(
+        section, -ri, ri, limit=500, epsabs=1e-13, epsrel=1e-11, points=_breaks(ri, rj, dist)
+    )
     return val
 
 
@@ -263,8 +287,9 @@ def test_against_numerical_integration(name, ri, rj, dist):
         small_i = ri < rj
         assert f(g.cap_area_i) == pytest.approx(4 * PI * ri * ri if small_i else 0.0)
         assert f(g.cap_area_j) == pytest.approx(0.0 if small_i else 4 * PI * rj * rj)
-    assert f(g.contact_radius) == pytest.approx(_num_contact_radius(ri, rj, dist),
-                                                abs=1e-5 * max(ri, rj))
+    assert f(g.contact_radius) == pytest.approx(
+        _num_contact_radius(ri, rj, dist), abs=1e-5 * max(ri, rj)
+    )
 
 
 # ---------------------------------------------------------------- properties
@@ -292,16 +317,26 @@ def test_properties(ri, rj, k):
     if dist > 0:
         assert abs(f(g.d_ij) + f(g.d_ji) - dist) <= tol
     # non-negative, bounded
-    for n in ("contact_radius", "contact_area", "cap_height_i", "cap_height_j", "cap_area_i",
-              "cap_area_j", "cap_volume_i", "cap_volume_j", "lens_volume"):
+    for n in (
+        "contact_radius",
+        "contact_area",
+        "cap_height_i",
+        "cap_height_j",
+        "cap_area_i",
+        "cap_area_j",
+        "cap_volume_i",
+        "cap_volume_j",
+        "lens_volume",
+    ):
         assert f(getattr(g, n)) >= 0.0, n
     assert f(g.contact_radius) <= min(ri, rj) * (1 + 1e-12)
     assert f(g.cap_height_i) <= 2 * ri and f(g.cap_height_j) <= 2 * rj
     small = 4 / 3 * PI * min(ri, rj) ** 3
     assert f(g.lens_volume) <= small * (1 + 1e-12)
     # lens = cap_i + cap_j = the textbook lens formula
-    assert f(g.lens_volume) == pytest.approx(f(lens_volume(ri, rj, dist)),
-                                             rel=1e-9, abs=1e-12 * small)
+    assert f(g.lens_volume) == pytest.approx(
+        f(lens_volume(ri, rj, dist)), rel=1e-9, abs=1e-12 * small
+    )
     # the contact disc lies on both spheres: a^2 + d_ij^2 = R_i^2, a^2 + d_ji^2 = R_j^2
     if bool(g.overlapping):
         a2 = f(g.contact_radius) ** 2

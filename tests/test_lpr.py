@@ -119,8 +119,9 @@ def test_dissipation_quadratic_form_and_nonnegative(rng):
     for _ in range(5):
         du = rng.normal(size=u.shape) * np.abs(u).max() * 1e-3
         du[sol.held] = 0
-        phi = L._dissipation(u + du, sol.i, sol.j, sol.normal, sol.d_ij, sol.d_ji, sol.weight,
-                             sol.v0, 0.1, 0.01)
+        phi = L._dissipation(
+            u + du, sol.i, sol.j, sol.normal, sol.d_ij, sol.d_ji, sol.weight, sol.v0, 0.1, 0.01
+        )
         assert phi >= sol.dissipation - 1e-15 * max(sol.dissipation, 1e-300)
 
 
@@ -346,8 +347,9 @@ def test_straight_chain_free_spin():
         sol = solve(x, np.full(7, 0.1), v0="constant", solver=solver)
         _sane(sol)
         assert np.abs(sol.velocities[:, 3:]).max() < 1e-8
-        np.testing.assert_allclose(sol.velocities[:, 0], -np.sign(np.arange(-3, 4)) *
-                                   np.abs(np.arange(-3, 4)), atol=1e-8)
+        np.testing.assert_allclose(
+            sol.velocities[:, 0], -np.sign(np.arange(-3, 4)) * np.abs(np.arange(-3, 4)), atol=1e-8
+        )
 
 
 def test_single_contact_spin_and_roll_stay_at_rest():
@@ -439,8 +441,9 @@ def test_strain_run_is_isotropic_contraction():
     x0 = c.centers
     fix = np.argmin(np.sum((x0 - CENTER) ** 2, axis=1))
     s = 1 - run.states[-1].shrinkage
-    np.testing.assert_allclose(run.last.compact.centers - x0[fix], s * (x0 - x0[fix]), rtol=1e-9,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        run.last.compact.centers - x0[fix], s * (x0 - x0[fix]), rtol=1e-9, atol=1e-12
+    )
     assert f.shape == x0.shape
 
 
@@ -448,8 +451,9 @@ def test_conserve_volume_keeps_own_volumes():
     c = vs.Compact(*lattice(k=3, radius=0.55))
     cc = find_contacts(c.centers, c.radii)
     v_start = L.own_volumes(c.radii, cc.i, cc.j, cc.dist)
-    run = vs.sinter_lpr(c, conserve_volume=True, max_steps=3, until_vv=1.0, measure="qmc",
-                        n_points=2048)
+    run = vs.sinter_lpr(
+        c, conserve_volume=True, max_steps=3, until_vv=1.0, measure="qmc", n_points=2048
+    )
     last = run.last.compact
     ci = find_contacts(last.centers, last.radii)
     v_end = L.own_volumes(last.radii, ci.i, ci.j, ci.dist)
@@ -459,8 +463,9 @@ def test_conserve_volume_keeps_own_volumes():
 
 def test_until_vv_stop_and_new_contacts_join():
     c = _cube(k=4, radius=0.52)
-    run = vs.sinter_lpr(c, until_vv=0.7, max_steps=400, max_move=0.05, measure="qmc",
-                        n_points=4096, rng=1)
+    run = vs.sinter_lpr(
+        c, until_vv=0.7, max_steps=400, max_move=0.05, measure="qmc", n_points=4096, rng=1
+    )
     assert run.status in ("until_vv", "boundary")
     ncont = [s.n_contacts for s in run.states[1:]]
     assert ncont[-1] >= ncont[0]
@@ -470,8 +475,9 @@ def test_until_vv_stop_and_new_contacts_join():
 def test_boundary_warning_then_stop():
     c = _cube(k=3, radius=0.55)
     with pytest.warns(L.LPRBoundaryWarning):
-        run = vs.sinter_lpr(c, until_vv=1.0, max_steps=3000, max_move=0.05, measure="qmc",
-                            n_points=2048, rng=0)
+        run = vs.sinter_lpr(
+            c, until_vv=1.0, max_steps=3000, max_move=0.05, measure="qmc", n_points=2048, rng=0
+        )
     assert run.status == "boundary"
 
 

@@ -38,8 +38,9 @@ def brute_coordination(centers, radii, rve):
     return touch.sum(axis=1)[inside].mean(), int(inside.sum())
 
 
-def oracle_deposit(radii, box, *, penalty, exponent, max_rejections, step0, shrink, min_step,
-                   seed, trace_k=-1):
+def oracle_deposit(
+    radii, box, *, penalty, exponent, max_rejections, step0, shrink, min_step, seed, trace_k=-1
+):
     """Slow NumPy version of MODEL.md section 2, written from the model text.
 
     Neighbours by brute force over every placed sphere (no cell grid), randomness from the
@@ -85,8 +86,13 @@ def oracle_deposit(radii, box, *, penalty, exponent, max_rejections, step0, shri
                 if u @ u <= 1.0:
                     break
             t = p + d * u
-            ok = (t[0] - r >= lo[0] and t[0] + r <= hi[0] and t[1] - r >= lo[1]
-                  and t[1] + r <= hi[1] and t[2] - r >= lo[2])
+            ok = (
+                t[0] - r >= lo[0]
+                and t[0] + r <= hi[0]
+                and t[1] - r >= lo[1]
+                and t[1] + r <= hi[1]
+                and t[2] - r >= lo[2]
+            )
             if ok and phi(t) < f:
                 p, f = t, phi(t)
                 tr.append(f)
@@ -127,8 +133,9 @@ def test_kernel_matches_slow_oracle(n, penalty, exponent):
     c_fast, p_fast, _, t_fast = packing._deposit(
         radii, box, penalty=penalty, seed=2024, trace_k=trace_k, trace_len=10_000, **knobs
     )
-    c_slow, p_slow, t_slow = oracle_deposit(radii, box, penalty=penalty, seed=2024,
-                                            trace_k=trace_k, **knobs)
+    c_slow, p_slow, t_slow = oracle_deposit(
+        radii, box, penalty=penalty, seed=2024, trace_k=trace_k, **knobs
+    )
     assert p_fast.sum() > n // 2
     assert p_fast.sum() < n  # the lid was reached: some were skipped
     np.testing.assert_array_equal(p_fast, p_slow)
@@ -142,8 +149,9 @@ def test_potential_never_increases_during_descent():
     radii = small_radii(1500, 3)  # sized to overfill the box: many neighbours per particle
     box = np.array([[0.0] * 3, [1.2] * 3])
     for k in (300, 900, 1400):
-        _, _, _, trace = packing._deposit(radii, box, penalty=0.02, seed=11, trace_k=k,
-                                          trace_len=100_000, **KNOBS)
+        _, _, _, trace = packing._deposit(
+            radii, box, penalty=0.02, seed=11, trace_k=k, trace_len=100_000, **KNOBS
+        )
         t = trace[np.isfinite(trace)]
         assert len(t) >= 2  # the particle moved
         assert np.all(np.diff(t) < 0), "phi increased (or stalled) on an accepted move"
@@ -181,8 +189,27 @@ def test_descent_rolls_into_the_hollow_of_three_spheres():
     k.seed(5)
     pos = np.array([x, y, z])
     cand = np.empty(4, dtype=np.int64)
-    k.descend(pos, r, 1e4, 2.0, 40, 0.5 * r, 0.5, 1e-6 * r, lo, hi, centers, radii, head, nxt,
-              h, nc, r, cand, np.zeros(0))
+    k.descend(
+        pos,
+        r,
+        1e4,
+        2.0,
+        40,
+        0.5 * r,
+        0.5,
+        1e-6 * r,
+        lo,
+        hi,
+        centers,
+        radii,
+        head,
+        nxt,
+        h,
+        nc,
+        r,
+        cand,
+        np.zeros(0),
+    )
     np.testing.assert_allclose(pos[:2], centroid[:2], atol=1e-3 * r)
     assert pos[2] == pytest.approx(r + 2 * r * math.sqrt(2 / 3), abs=1e-3 * r)
 
@@ -279,14 +306,23 @@ def test_progress_bar_does_not_change_the_result(capsys):
 
 
 def test_penalty_given_is_used_and_recorded():
-    c = vs.pack(500, penalty=0.25, exponent=2.5, max_rejections=10, step0=0.4, shrink=0.6,
-                min_step=0.005, rng=2)
+    c = vs.pack(
+        500,
+        penalty=0.25,
+        exponent=2.5,
+        max_rejections=10,
+        step0=0.4,
+        shrink=0.6,
+        min_step=0.005,
+        rng=2,
+    )
     info = c.info
     assert info["penalty"] == 0.25
     assert info["calibration"] == []
     assert info["mean_overlap_target"] is None
-    for key, value in dict(exponent=2.5, max_rejections=10, step0=0.4, shrink=0.6,
-                           min_step=0.005).items():
+    for key, value in dict(
+        exponent=2.5, max_rejections=10, step0=0.4, shrink=0.6, min_step=0.005
+    ).items():
         assert info[key] == value
     assert info["n_requested"] == 500
 
@@ -413,19 +449,26 @@ def test_density_method_fallbacks(monkeypatch):
     assert abs(s.density - exact) < 2e-3 and s.density_err > 0
     # exact refused -> qmc
     fake_q = Measures(vv=0.123, sv_ss=0.0, sv_sv=0.0, vv_err=1e-4, method="qmc")
-    monkeypatch.setitem(sys.modules, "voxsinter.spheres",
-                        _fake_spheres({"exact": ValueError("not yet"), "qmc": fake_q}))
+    monkeypatch.setitem(
+        sys.modules,
+        "voxsinter.spheres",
+        _fake_spheres({"exact": ValueError("not yet"), "qmc": fake_q}),
+    )
     s = vs.packing_stats(c)
     assert (s.density_method, s.density, s.density_err) == ("qmc", 0.123, 1e-4)
     # exact available -> exact
     fake_e = Measures(vv=0.456, sv_ss=0.0, sv_sv=0.0, method="exact")
-    monkeypatch.setitem(sys.modules, "voxsinter.spheres",
-                        _fake_spheres({"exact": fake_e, "qmc": fake_q}))
+    monkeypatch.setitem(
+        sys.modules, "voxsinter.spheres", _fake_spheres({"exact": fake_e, "qmc": fake_q})
+    )
     s = vs.packing_stats(c)
     assert (s.density_method, s.density, s.density_err) == ("exact", 0.456, 0.0)
     # neither method -> lattice again
-    monkeypatch.setitem(sys.modules, "voxsinter.spheres",
-                        _fake_spheres({"exact": NotImplementedError(), "qmc": None}))
+    monkeypatch.setitem(
+        sys.modules,
+        "voxsinter.spheres",
+        _fake_spheres({"exact": NotImplementedError(), "qmc": None}),
+    )
     assert vs.packing_stats(c).density_method == "lattice"
 
 

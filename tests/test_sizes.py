@@ -52,6 +52,7 @@ def test_fit_is_the_maximum_likelihood_estimate():
     assert loc == 0
     assert m_hat == pytest.approx(scale, rel=1e-4)
     assert s_hat == pytest.approx(s_sp, rel=1e-4)
+
     # and no nearby parameters have a higher likelihood
     def loglik(m, s):
         return stats.lognorm.logpdf(r, s, scale=m).sum()
@@ -136,8 +137,7 @@ def test_bad_types():
         vs.lognormal_radii(3, cv="wide")
 
 
-@pytest.mark.parametrize("radii", [[], [1.0, -1.0], [1.0, 0.0], [1.0, float("nan")],
-                                   [[1.0, 2.0]]])
+@pytest.mark.parametrize("radii", [[], [1.0, -1.0], [1.0, 0.0], [1.0, float("nan")], [[1.0, 2.0]]])
 def test_fit_bad_input(radii):
     with pytest.raises(ValueError, match="radii"):
         vs.fit_lognormal(radii)

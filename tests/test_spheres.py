@@ -140,8 +140,18 @@ def test_chord_kernel_vs_brute(setup_pts):
 def test_surface_kernel_vs_brute(setup_pts):
     comp, win, u = setup_pts
     s = _Setup(comp, win)
-    got = K.count_surface(u, s.sphere_cdf, s.sphere_guide, s.sphere_which, s.centers, s.radii,
-                          s.indptr, s.nbr, s.lo, s.hi)
+    got = K.count_surface(
+        u,
+        s.sphere_cdf,
+        s.sphere_guide,
+        s.sphere_which,
+        s.centers,
+        s.radii,
+        s.indptr,
+        s.nbr,
+        s.lo,
+        s.hi,
+    )
     want = brute_surface(u, s.centers, s.radii, s.lo, s.hi)
     assert got == want and 0 < got < len(u)
 
@@ -164,8 +174,23 @@ def test_disc_kernel_vs_brute(setup_pts):
     s = _Setup(comp, win)
     i, j, c, a, t1, t2 = s.disc
     assert len(a) > 10
-    got = K.count_discs(u, s.disc_cdf, s.disc_guide, i, j, c, a, t1, t2, s.centers, s.radii,
-                        s.indptr, s.nbr, s.lo, s.hi)
+    got = K.count_discs(
+        u,
+        s.disc_cdf,
+        s.disc_guide,
+        i,
+        j,
+        c,
+        a,
+        t1,
+        t2,
+        s.centers,
+        s.radii,
+        s.indptr,
+        s.nbr,
+        s.lo,
+        s.hi,
+    )
     assert got == brute_discs(u, s) and 0 < got < len(u)
     # the discs are every overlapping pair of spheres meeting the window whose disc may meet it
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", t1, t2)), 0, atol=1e-12)
@@ -186,8 +211,9 @@ def two_spheres(r1=0.3, r2=0.2, dist=0.35):
 
 
 @pytest.mark.parametrize("method", ["mc", "qmc"])
-@pytest.mark.parametrize(("r1", "r2", "dist"), [(0.3, 0.2, 0.35), (0.25, 0.25, 0.3),
-                                                (0.35, 0.05, 0.33)])
+@pytest.mark.parametrize(
+    ("r1", "r2", "dist"), [(0.3, 0.2, 0.35), (0.25, 0.25, 0.3), (0.35, 0.05, 0.33)]
+)
 def test_two_spheres(method, r1, r2, dist):
     comp, exact = two_spheres(r1, r2, dist)
     m = sphere_measures(comp, method=method, n_points=200_000, rng=5)
@@ -204,8 +230,9 @@ def test_two_spheres(method, r1, r2, dist):
         ideal = math.sqrt(((1 - p_vv) / p_vv + (1 - p_sv) / p_sv) / m.n_points)
         assert max(m.vv_err / m.vv, m.sv_sv_err / m.sv_sv) < 1.25 * ideal
     # half window cut by the plane through both centres: the same densities
-    half = sphere_measures(comp, window=((0, 0, 0.5), (1, 1, 1)), method=method,
-                           n_points=200_000, rng=6)
+    half = sphere_measures(
+        comp, window=((0, 0, 0.5), (1, 1, 1)), method=method, n_points=200_000, rng=6
+    )
     agree(half, exact)
 
 
@@ -223,19 +250,26 @@ def test_simple_cubic(method, radius):
 
 def test_simple_cubic_volume_points_for_qmc_and_lines_for_mc():
     exact = simple_cubic_measures(0.6)
-    agree(sphere_measures(simple_cubic(0.6), method="qmc", volume="points", n_points=100_000,
-                          rng=2), exact)
-    agree(sphere_measures(simple_cubic(0.6), method="mc", volume="lines", n_points=100_000,
-                          rng=2), exact)
+    agree(
+        sphere_measures(simple_cubic(0.6), method="qmc", volume="points", n_points=100_000, rng=2),
+        exact,
+    )
+    agree(
+        sphere_measures(simple_cubic(0.6), method="mc", volume="lines", n_points=100_000, rng=2),
+        exact,
+    )
 
 
-@pytest.mark.parametrize(("method", "volume"), [("mc", "points"), ("mc", "lines"),
-                                                ("qmc", "lines")])
+@pytest.mark.parametrize(
+    ("method", "volume"), [("mc", "points"), ("mc", "lines"), ("qmc", "lines")]
+)
 def test_standard_errors_are_right(method, volume):
     # spread of 20 independent runs against the error each run reports (RMS)
     comp = simple_cubic(0.6)
-    runs = [sphere_measures(comp, method=method, volume=volume, n_points=20_000, rng=seed)
-            for seed in range(100, 120)]
+    runs = [
+        sphere_measures(comp, method=method, volume=volume, n_points=20_000, rng=seed)
+        for seed in range(100, 120)
+    ]
     for f in FIELDS:
         vals = np.array([getattr(r, f) for r in runs])
         errs = np.array([getattr(r, f + "_err") for r in runs])
@@ -271,8 +305,14 @@ def test_translation_rotation_permutation_scaling():
     L = 2.5
     big = Compact(comp.centers * L, comp.radii * L, box=comp.box * L, rve=comp.rve * L)
     m = sphere_measures(big, n_points=300_000, rng=5)
-    scaled = Measures(vv=m.vv, sv_sv=m.sv_sv * L, sv_ss=m.sv_ss * L, vv_err=m.vv_err,
-                      sv_sv_err=m.sv_sv_err * L, sv_ss_err=m.sv_ss_err * L)
+    scaled = Measures(
+        vv=m.vv,
+        sv_sv=m.sv_sv * L,
+        sv_ss=m.sv_ss * L,
+        vv_err=m.vv_err,
+        sv_sv_err=m.sv_sv_err * L,
+        sv_ss_err=m.sv_ss_err * L,
+    )
     agree2(base, scaled)
     # with the same seed the scaled run is the same estimate (the points scale with the window)
     same = sphere_measures(big, n_points=300_000, rng=1)
@@ -293,8 +333,9 @@ def test_deterministic():
 @pytest.mark.parametrize("method", ["mc", "qmc"])
 def test_void_window_and_empty(method):
     comp = Compact([[0.2, 0.2, 0.2]], [0.1], box=1.2)
-    m = sphere_measures(comp, window=((0.6, 0.6, 0.6), (1.1, 1.1, 1.1)), method=method,
-                        n_points=10_000, rng=0)
+    m = sphere_measures(
+        comp, window=((0.6, 0.6, 0.6), (1.1, 1.1, 1.1)), method=method, n_points=10_000, rng=0
+    )
     assert (m.vv, m.sv_sv, m.sv_ss, m.vv_err, m.sv_sv_err, m.sv_ss_err) == (0,) * 6
     empty = Compact(np.zeros((0, 3)), np.zeros(0))
     m = sphere_measures(empty, method=method, n_points=10_000, rng=0)
@@ -324,8 +365,7 @@ def test_identical_and_nested_spheres():
 def test_spheres_outside_the_window_are_skipped():
     inside = Compact([[0.5, 0.5, 0.5]], [0.2], box=2.0, rve=((0, 0, 0), (1, 1, 1)))
     extra = np.array([[1.6, 1.6, 1.6], [1.5, 1.7, 1.6]])
-    more = Compact(np.vstack([inside.centers, extra]), [0.2, 0.3, 0.3], box=2.0,
-                   rve=inside.rve)
+    more = Compact(np.vstack([inside.centers, extra]), [0.2, 0.3, 0.3], box=2.0, rve=inside.rve)
     a = sphere_measures(inside, n_points=50_000, rng=8)
     b = sphere_measures(more, n_points=50_000, rng=8)
     assert a == b  # identical: the far spheres never enter the computation

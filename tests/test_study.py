@@ -155,36 +155,53 @@ def _cli(args, env=None):
     )
 
 
-def test_interrupt_then_resume_gives_the_uninterrupted_result(tmp_path):
-    scene = tmp_path / "small.toml"
+@pytest.fixture(scope="module")
+def small_reference(tmp_path_factory):
+    """An uninterrupted run of the small scene on one numba thread (the default run uses 2)."""
+    root = tmp_path_factory.mktemp("small")
+    scene = root / "small.toml"
     scene.write_text(_SMALL)
-    full, cut = tmp_path / "full", tmp_path / "cut"
-    ref = _cli(["run", str(scene), "--out", str(full)], env={"NUMBA_NUM_THREADS": "1"})
+    ref = _cli(["run", str(scene), "--out", str(root / "full")], env={"NUMBA_NUM_THREADS": "1"})
+    _, err = ref.communicate(timeout=300)
+    assert ref.returncode == 0, err
+    return scene, root / "full" / "results.csv"
+
+
+@pytest.mark.parametrize(
+    ("sig", "code", "status"),
+    [(signal.SIGINT, 130, "interrupted"), (signal.SIGKILL, -9, "running")],
+)
+def test_interrupt_then_resume_gives_the_uninterrupted_result(
+    tmp_path, small_reference, sig, code, status
+):
+    scene, reference = small_reference
+    cut = tmp_path / "cut"
     proc = _cli(["run", str(scene), "--out", str(cut)])
     csv_path = cut / "results.csv"
     deadline = time.time() + 240
     while time.time() < deadline and proc.poll() is None:
         if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 3:
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             break
         time.sleep(0.05)
     proc.communicate(timeout=240)
     if proc.returncode == 0:
         pytest.skip("the run finished before it could be interrupted")
-    assert proc.returncode == 130
+    assert proc.returncode == code
+    # Ctrl-C marks the run interrupted; a kill leaves it "running": either way every row and
+    # file on disk is complete (atomic writes), and --resume continues from there
     manifest = json.loads((cut / "manifest.json").read_text())
-    assert manifest["status"] == "interrupted"
+    assert manifest["status"] == status
     kept = _rows(csv_path)
     assert 2 <= len(kept) < 6
     assert [int(r["step"]) for r in kept] == list(range(len(kept)))
+    assert not list(cut.rglob("*.tmp*")) or sig == signal.SIGKILL
     resumed = _cli(["run", str(scene), "--out", str(cut), "--resume"])
     _, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
-    ref.communicate(timeout=300)
-    assert ref.returncode == 0
     assert json.loads((cut / "manifest.json").read_text())["status"] == "complete"
     # same scene and seed: bit-identical table, whether interrupted or not, 1 or 2 threads
-    assert (cut / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
+    assert csv_path.read_bytes() == reference.read_bytes()
 
 
 def test_resume_refuses_a_different_scene(tmp_path):

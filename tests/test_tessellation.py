@@ -424,11 +424,25 @@ def table(ca_sa, saf):
     saf = np.asarray(saf, float)
     k = ca_sa.size
     return tess.CellTable(
-        ca=ca_sa, pa=ca_sa * (1 - saf), saf=saf, sa=np.ones(k), touches_edge=np.zeros(k, bool),
-        label=np.arange(1, k + 1), section=np.zeros(k, np.int64),
-        sections=np.array([[-1, 0]]), section_areas=np.ones(1), section_has_pores=np.ones(1, bool),
-        section_area=1.0, total_ca=float(ca_sa.sum()), total_pa=0.0, n_total=k, n_edge=0,
-        cell_labels=None, spacing=np.ones(2), connectivity=1, include_edge=False,
+        ca=ca_sa,
+        pa=ca_sa * (1 - saf),
+        saf=saf,
+        sa=np.ones(k),
+        touches_edge=np.zeros(k, bool),
+        label=np.arange(1, k + 1),
+        section=np.zeros(k, np.int64),
+        sections=np.array([[-1, 0]]),
+        section_areas=np.ones(1),
+        section_has_pores=np.ones(1, bool),
+        section_area=1.0,
+        total_ca=float(ca_sa.sum()),
+        total_pa=0.0,
+        n_total=k,
+        n_edge=0,
+        cell_labels=None,
+        spacing=np.ones(2),
+        connectivity=1,
+        include_edge=False,
     )
 
 

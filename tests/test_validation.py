@@ -49,16 +49,66 @@ BAD_CALLS = [
     ("fit negative", lambda c, t: vs.fit_lognormal([1.0, -1.0]), ValueError, "radii"),
     ("fit nan", lambda c, t: vs.fit_lognormal([1.0, NAN]), ValueError, "radii"),
     ("fit 2-D", lambda c, t: vs.fit_lognormal([[1.0, 2.0]]), ValueError, "radii"),
-    ("compact centers (n,2)", lambda c, t: vs.Compact(np.ones((3, 2)), np.ones(3) * 0.1), ValueError, "centers"),
-    ("compact radii<0", lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1, -0.1]), ValueError, "radii"),
-    ("compact radii nan", lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1, NAN]), ValueError, "radii"),
-    ("compact radii inf", lambda c, t: vs.Compact(np.ones((1, 3)) * 0.5, [math.inf]), ValueError, "radii"),
-    ("compact radii str", lambda c, t: vs.Compact(np.ones((1, 3)) * 0.5, ["a"]), TypeError, "radii"),
-    ("compact lengths", lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1]), ValueError, "same length"),
-    ("compact box too small", lambda c, t: vs.Compact([[0.5] * 3], [0.6], box=1.0), ValueError, "box"),
-    ("compact box lo>hi", lambda c, t: vs.Compact([[0.5] * 3], [0.1], box=((1, 1, 1), (0, 0, 0))), ValueError, "box"),
-    ("compact center outside", lambda c, t: vs.Compact([[1.5, 0.5, 0.5]], [0.1], box=1.0), ValueError, "centers"),
-    ("compact rve outside", lambda c, t: vs.Compact([[0.5] * 3], [0.1], box=1.0, rve=((0, 0, 0), (2, 1, 1))), ValueError, "rve"),
+    (
+        "compact centers (n,2)",
+        lambda c, t: vs.Compact(np.ones((3, 2)), np.ones(3) * 0.1),
+        ValueError,
+        "centers",
+    ),
+    (
+        "compact radii<0",
+        lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1, -0.1]),
+        ValueError,
+        "radii",
+    ),
+    (
+        "compact radii nan",
+        lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1, NAN]),
+        ValueError,
+        "radii",
+    ),
+    (
+        "compact radii inf",
+        lambda c, t: vs.Compact(np.ones((1, 3)) * 0.5, [math.inf]),
+        ValueError,
+        "radii",
+    ),
+    (
+        "compact radii str",
+        lambda c, t: vs.Compact(np.ones((1, 3)) * 0.5, ["a"]),
+        TypeError,
+        "radii",
+    ),
+    (
+        "compact lengths",
+        lambda c, t: vs.Compact(np.ones((2, 3)) * 0.5, [0.1]),
+        ValueError,
+        "same length",
+    ),
+    (
+        "compact box too small",
+        lambda c, t: vs.Compact([[0.5] * 3], [0.6], box=1.0),
+        ValueError,
+        "box",
+    ),
+    (
+        "compact box lo>hi",
+        lambda c, t: vs.Compact([[0.5] * 3], [0.1], box=((1, 1, 1), (0, 0, 0))),
+        ValueError,
+        "box",
+    ),
+    (
+        "compact center outside",
+        lambda c, t: vs.Compact([[1.5, 0.5, 0.5]], [0.1], box=1.0),
+        ValueError,
+        "centers",
+    ),
+    (
+        "compact rve outside",
+        lambda c, t: vs.Compact([[0.5] * 3], [0.1], box=1.0, rve=((0, 0, 0), (2, 1, 1))),
+        ValueError,
+        "rve",
+    ),
     ("pack n=0", lambda c, t: vs.pack(0), ValueError, "n"),
     ("pack n float", lambda c, t: vs.pack(10.5), TypeError, "n"),
     ("pack cv<0", lambda c, t: vs.pack(10, cv=-1), ValueError, "cv"),
@@ -66,17 +116,52 @@ BAD_CALLS = [
     ("pack overlap 0", lambda c, t: vs.pack(10, mean_overlap=0.0), ValueError, "mean_overlap"),
     ("pack overlap nan", lambda c, t: vs.pack(10, mean_overlap=NAN), ValueError, "mean_overlap"),
     ("pack box<0", lambda c, t: vs.pack(10, box=-1.0), ValueError, "box"),
-    ("agglomerate not compact", lambda c, t: vs.agglomerate(np.ones((3, 3)), n_voids=1), TypeError, "compact"),
+    (
+        "agglomerate not compact",
+        lambda c, t: vs.agglomerate(np.ones((3, 3)), n_voids=1),
+        TypeError,
+        "compact",
+    ),
     ("agglomerate n_voids<0", lambda c, t: vs.agglomerate(c, n_voids=-1), ValueError, "n_voids"),
-    ("agglomerate radius<0", lambda c, t: vs.agglomerate(c, n_voids=1, void_radius=-0.1), ValueError, "void_radius"),
+    (
+        "agglomerate radius<0",
+        lambda c, t: vs.agglomerate(c, n_voids=1, void_radius=-0.1),
+        ValueError,
+        "void_radius",
+    ),
     ("stats not compact", lambda c, t: vs.packing_stats("compact.npz"), TypeError, "compact"),
-    ("contacts radii<0", lambda c, t: vs.find_contacts(np.zeros((2, 3)), [1.0, -1.0]), ValueError, "radii"),
-    ("contacts skin<0", lambda c, t: vs.find_contacts(np.zeros((2, 3)), [1.0, 1.0], skin=-1), ValueError, "skin"),
+    (
+        "contacts radii<0",
+        lambda c, t: vs.find_contacts(np.zeros((2, 3)), [1.0, -1.0]),
+        ValueError,
+        "radii",
+    ),
+    (
+        "contacts skin<0",
+        lambda c, t: vs.find_contacts(np.zeros((2, 3)), [1.0, 1.0], skin=-1),
+        ValueError,
+        "skin",
+    ),
     ("spheres method", lambda c, t: vs.sphere_measures(c, method="magic"), ValueError, "method"),
     ("spheres n_points 0", lambda c, t: vs.sphere_measures(c, n_points=0), ValueError, "n_points"),
-    ("spheres window outside", lambda c, t: vs.sphere_measures(c, window=((2, 2, 2), (3, 3, 3))), ValueError, "window"),
-    ("spheres window nan", lambda c, t: vs.sphere_measures(c, window=((NAN, 0, 0), (1, 1, 1))), ValueError, "window"),
-    ("spheres not compact", lambda c, t: vs.sphere_measures(np.zeros((3, 4))), TypeError, "compact"),
+    (
+        "spheres window outside",
+        lambda c, t: vs.sphere_measures(c, window=((2, 2, 2), (3, 3, 3))),
+        ValueError,
+        "window",
+    ),
+    (
+        "spheres window nan",
+        lambda c, t: vs.sphere_measures(c, window=((NAN, 0, 0), (1, 1, 1))),
+        ValueError,
+        "window",
+    ),
+    (
+        "spheres not compact",
+        lambda c, t: vs.sphere_measures(np.zeros((3, 4))),
+        TypeError,
+        "compact",
+    ),
     ("voxelize shape 0", lambda c, t: vs.voxelize(c, 0), ValueError, "shape"),
     ("voxelize shape 2-D", lambda c, t: vs.voxelize(c, (4, 4)), ValueError, "shape"),
     ("voxelize huge", lambda c, t: vs.voxelize(c, 100_000), ValueError, "shape"),
@@ -85,14 +170,29 @@ BAD_CALLS = [
     ("image 2-D", lambda c, t: vs.image_measures(IMG2), ValueError, "image"),
     ("image float", lambda c, t: vs.image_measures(np.zeros((4, 4, 4))), TypeError, "image"),
     ("image empty", lambda c, t: vs.image_measures(np.zeros((0, 4, 4), bool)), ValueError, "image"),
-    ("image directions", lambda c, t: vs.image_measures(IMG3, directions=7), ValueError, "directions"),
+    (
+        "image directions",
+        lambda c, t: vs.image_measures(IMG3, directions=7),
+        ValueError,
+        "directions",
+    ),
     ("image spacing<0", lambda c, t: vs.image_measures(IMG3, spacing=-1.0), ValueError, "spacing"),
-    ("image spacing len", lambda c, t: vs.image_measures(IMG3, spacing=(1.0, 1.0)), ValueError, "spacing"),
+    (
+        "image spacing len",
+        lambda c, t: vs.image_measures(IMG3, spacing=(1.0, 1.0)),
+        ValueError,
+        "spacing",
+    ),
     ("image spacing nan", lambda c, t: vs.image_measures(IMG3, spacing=NAN), ValueError, "spacing"),
     ("section 3-D", lambda c, t: vs.section_measures(IMG3), ValueError, "section"),
     ("tessellate 3-D", lambda c, t: vs.tessellate(IMG3), ValueError, "section"),
     ("tessellate float", lambda c, t: vs.tessellate(np.zeros((4, 4))), TypeError, "section"),
-    ("tessellate connectivity", lambda c, t: vs.tessellate(IMG2, connectivity=3), ValueError, "connectivity"),
+    (
+        "tessellate connectivity",
+        lambda c, t: vs.tessellate(IMG2, connectivity=3),
+        ValueError,
+        "connectivity",
+    ),
     ("sections 2-D", lambda c, t: vs.tessellate_sections(IMG2), ValueError, "solid"),
     ("sections every 0", lambda c, t: vs.tessellate_sections(IMG3, every=0), ValueError, "every"),
     ("sections axes", lambda c, t: vs.tessellate_sections(IMG3, axes=(5,)), ValueError, "axes"),
@@ -100,16 +200,46 @@ BAD_CALLS = [
     ("map bins 0", lambda c, t: vs.saf_ca_map(t, bins=0), ValueError, "bins"),
     ("isotropic vv>1", lambda c, t: vs.sinter_isotropic(c, vv=[1.2]), ValueError, "vv"),
     ("isotropic scale<1", lambda c, t: vs.sinter_isotropic(c, scale=[0.5]), ValueError, "scale"),
-    ("isotropic both", lambda c, t: vs.sinter_isotropic(c, vv=[0.8], scale=[1.1]), ValueError, "vv"),
-    ("isotropic method", lambda c, t: vs.sinter_isotropic(c, scale=[1.1], method="x"), ValueError, "method"),
+    (
+        "isotropic both",
+        lambda c, t: vs.sinter_isotropic(c, vv=[0.8], scale=[1.1]),
+        ValueError,
+        "vv",
+    ),
+    (
+        "isotropic method",
+        lambda c, t: vs.sinter_isotropic(c, scale=[1.1], method="x"),
+        ValueError,
+        "method",
+    ),
     ("lpr mu_n<0", lambda c, t: vs.sinter_lpr(c, mu_n=-1.0), ValueError, "mu_n"),
     ("lpr v0", lambda c, t: vs.sinter_lpr(c, v0="fast"), ValueError, "v0"),
     ("lpr solver", lambda c, t: vs.sinter_lpr(c, solver="lu"), ValueError, "solver"),
     ("lpr until_vv", lambda c, t: vs.sinter_lpr(c, until_vv=1.5), ValueError, "until_vv"),
-    ("curve measures", lambda c, t: vs.densification_curve(c, scale=[1.1], measures=("x",)), ValueError, "measures"),
-    ("tiff 1-D", lambda c, t: vs.write_tiff("/tmp/voxsinter-never.tif", np.zeros(4, bool)), ValueError, "image"),
-    ("tiff spacing nan", lambda c, t: vs.write_tiff("/tmp/voxsinter-never.tif", IMG3, spacing=NAN), ValueError, "spacing"),
-    ("scene unknown key", lambda c, t: vs.load_scene({"packing": {"radius": 1}}), SceneError, "packing.radius"),
+    (
+        "curve measures",
+        lambda c, t: vs.densification_curve(c, scale=[1.1], measures=("x",)),
+        ValueError,
+        "measures",
+    ),
+    (
+        "tiff 1-D",
+        lambda c, t: vs.write_tiff("/tmp/voxsinter-never.tif", np.zeros(4, bool)),
+        ValueError,
+        "image",
+    ),
+    (
+        "tiff spacing nan",
+        lambda c, t: vs.write_tiff("/tmp/voxsinter-never.tif", IMG3, spacing=NAN),
+        ValueError,
+        "spacing",
+    ),
+    (
+        "scene unknown key",
+        lambda c, t: vs.load_scene({"packing": {"radius": 1}}),
+        SceneError,
+        "packing.radius",
+    ),
 ]
 
 
@@ -130,11 +260,11 @@ def test_no_partial_tiff_left_behind(tmp_path):
 def test_corrupt_files_are_refused_with_their_name(tmp_path):
     bad = tmp_path / "bad.tif"
     bad.write_bytes(b"not a tiff at all")
-    with pytest.raises(ValueError, match="bad.tif"):
+    with pytest.raises(ValueError, match=r"bad\.tif"):
         vs.read_tiff(bad)
     npz = tmp_path / "bad.npz"
     npz.write_bytes(b"PK\x03\x04 broken zip")
-    with pytest.raises(ValueError, match="bad.npz"):
+    with pytest.raises(ValueError, match=r"bad\.npz"):
         vs.Compact.load(npz)
 
 
@@ -208,16 +338,29 @@ def test_fuzz_tessellation_saf_in_unit_interval(seed, void_fraction, size):
     vs.saf_ca_map(cells)
 
 
-_scene_values = st.one_of(st.integers(-5, 10**6), st.floats(allow_nan=True), st.text(max_size=5),
-                          st.booleans(), st.lists(st.floats(-1, 2), max_size=4))
+_scene_values = st.one_of(
+    st.integers(-5, 10**6),
+    st.floats(allow_nan=True),
+    st.text(max_size=5),
+    st.booleans(),
+    st.lists(st.floats(-1, 2), max_size=4),
+)
 
 
 @_FUZZ
-@given(st.dictionaries(st.sampled_from(["packing", "sintering", "measures", "outputs", "bogus"]),
-                       st.dictionaries(st.sampled_from(["n", "cv", "vv", "voxels", "tiff",
-                                                        "mean_overlap", "spheres", "model", "x"]),
-                                       _scene_values, max_size=3),
-                       max_size=3))
+@given(
+    st.dictionaries(
+        st.sampled_from(["packing", "sintering", "measures", "outputs", "bogus"]),
+        st.dictionaries(
+            st.sampled_from(
+                ["n", "cv", "vv", "voxels", "tiff", "mean_overlap", "spheres", "model", "x"]
+            ),
+            _scene_values,
+            max_size=3,
+        ),
+        max_size=3,
+    )
+)
 def test_fuzz_scene_files_fail_only_with_scene_errors(raw):
     try:
         scene = vs.load_scene(raw)

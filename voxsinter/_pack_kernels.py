@@ -143,8 +143,25 @@ def potential(px, py, pz, r, penalty, exponent, centers, radii, cand, m):
 
 @njit(cache=True)
 def descend(
-    pos, r, penalty, exponent, max_rejections, step0, shrink, min_step, lo, hi,
-    centers, radii, head, nxt, h, nc, rmax, cand, trace,
+    pos,
+    r,
+    penalty,
+    exponent,
+    max_rejections,
+    step0,
+    shrink,
+    min_step,
+    lo,
+    hi,
+    centers,
+    radii,
+    head,
+    nxt,
+    h,
+    nc,
+    rmax,
+    cand,
+    trace,
 ):
     """Monte Carlo descent of one particle's potential; moves ``pos`` (3,) in place.
 
@@ -182,7 +199,10 @@ def descend(
         ty = pos[1] + d * uy
         tz = pos[2] + d * uz
         inside = (
-            tx - r >= lo[0] and tx + r <= hi[0] and ty - r >= lo[1] and ty + r <= hi[1]
+            tx - r >= lo[0]
+            and tx + r <= hi[0]
+            and ty - r >= lo[1]
+            and ty + r <= hi[1]
             and tz - r >= lo[2]
         )
         accepted = False
@@ -231,8 +251,28 @@ def insert(k, centers, head, nxt, colmax, lo, h, nc):
 
 @njit(cache=True)
 def pack_chunk(
-    start, stop, radii, centers, placed, lo, hi, penalty, exponent, max_rejections,
-    step0, shrink, min_step, head, nxt, colmax, h, nc, rmax, cand, trace_k, trace,
+    start,
+    stop,
+    radii,
+    centers,
+    placed,
+    lo,
+    hi,
+    penalty,
+    exponent,
+    max_rejections,
+    step0,
+    shrink,
+    min_step,
+    head,
+    nxt,
+    colmax,
+    h,
+    nc,
+    rmax,
+    cand,
+    trace_k,
+    trace,
 ):
     """Deposit particles start..stop-1 (radii in deposition order); return a status code.
 
@@ -255,8 +295,25 @@ def pack_chunk(
         pos[0], pos[1], pos[2] = x, y, z
         tr = trace if k == trace_k else empty
         nt = descend(
-            pos, r, penalty, exponent, max_rejections, step0 * r, shrink, min_step * r, lo, hi,
-            centers, radii, head, nxt, h, nc, rmax, cand, tr,
+            pos,
+            r,
+            penalty,
+            exponent,
+            max_rejections,
+            step0 * r,
+            shrink,
+            min_step * r,
+            lo,
+            hi,
+            centers,
+            radii,
+            head,
+            nxt,
+            h,
+            nc,
+            rmax,
+            cand,
+            tr,
         )
         if nt < 0:
             return -1

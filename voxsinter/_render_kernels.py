@@ -99,9 +99,7 @@ def solid_kernel(cx, cy, cz, r, lo, h, off, shape, indptr, sphere, k_start, k_st
 
 
 @njit(cache=True, parallel=True)
-def label_kernel(
-    cx, cy, cz, r, lo, h, off, shape, indptr, sphere, label_of, k_start, k_stop, out
-):
+def label_kernel(cx, cy, cz, r, lo, h, off, shape, indptr, sphere, label_of, k_start, k_stop, out):
     """Fill int32 ``out`` (zeroed) with ``label_of[s]`` of the containing sphere s of least power
     distance |p - x|^2 - R^2; ties go to the lower index (spheres visited in index order, strict <).
     Only planes k_start <= k < k_stop are filled; ``off``, ``shape`` as in :func:`solid_kernel`.

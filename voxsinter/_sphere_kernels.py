@@ -148,8 +148,9 @@ def count_surface(u, cdf, guide, which, centers, radii, indptr, nbr, lo, hi):
 
 
 @njit(cache=True)
-def count_discs(u, cdf, guide, pi_, pj, disc_c, disc_a, t1, t2, centers, radii, indptr, nbr, lo,
-                hi):
+def count_discs(
+    u, cdf, guide, pi_, pj, disc_c, disc_a, t1, t2, centers, radii, indptr, nbr, lo, hi
+):
     """Contact-disc points kept: inside the window and claimed by no third sphere.
 
     ``u[:, 0]`` picks disc k (pair ``pi_[k], pj[k]``) with probability proportional to its area,

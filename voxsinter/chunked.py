@@ -149,8 +149,9 @@ def _block_lists(cx, cy, cz, r, lo, h, shape, chunks):
     for c, lo_a, h_a, n, ch in zip((cz, cy, cx), lo[::-1], h[::-1], shape, chunks):
         a, b = _voxel_range(c, r, lo_a, h_a, n)
         bounds = np.cumsum(ch)  # block q covers [bounds[q-1], bounds[q])
-        lohi.append((np.searchsorted(bounds, a, side="right"),
-                     np.searchsorted(bounds, b, side="right")))
+        lohi.append(
+            (np.searchsorted(bounds, a, side="right"), np.searchsorted(bounds, b, side="right"))
+        )
     # spheres that miss the image entirely along an axis (cannot happen after meets(), but be
     # safe): a voxel range is clipped, the exact test in the kernel rejects them
     cnt = [hi - lo_ + 1 for lo_, hi in lohi]
@@ -192,8 +193,9 @@ def _render_block(data: _SphereData, bidx, off, bshape, labels):
             )
         else:
             out = np.zeros(tuple(bshape), np.bool_)
-            K.solid_kernel(cx, cy, cz, r, data.lo, data.h, off, shape, indptr, sph, 0,
-                           bshape[0], out)
+            K.solid_kernel(
+                cx, cy, cz, r, data.lo, data.h, off, shape, indptr, sph, 0, bshape[0], out
+            )
     return out
 
 
@@ -267,8 +269,9 @@ def voxelize_chunked(compact, shape, *, window=None, labels=False, chunks="auto"
     size = w[1] - w[0]
     h = np.array([size[0] / shp[2], size[1] / shp[1], size[2] / shp[0]])
     ptr, bsph = _block_lists(cx, cy, cz, radii, lo, h, shp, ch)
-    data = _SphereData(cx, cy, cz, radii, (idx + 1).astype(np.int32), lo, h,
-                       tuple(len(c) for c in ch), ptr, bsph)
+    data = _SphereData(
+        cx, cy, cz, radii, (idx + 1).astype(np.int32), lo, h, tuple(len(c) for c in ch), ptr, bsph
+    )
 
     client = _default_client(client)
     if client is not None:
@@ -276,15 +279,23 @@ def voxelize_chunked(compact, shape, *, window=None, labels=False, chunks="auto"
     else:
         shared = dask.delayed(data, pure=True)
     token = dask.base.tokenize(cx, cy, cz, radii, idx, lo, h, ch, bool(labels))
-    return da.map_blocks(_render_mapped, shared, labels=bool(labels), chunks=ch, dtype=dtype,
-                         meta=np.empty((0, 0, 0), dtype), name=f"voxelize-{token}")
+    return da.map_blocks(
+        _render_mapped,
+        shared,
+        labels=bool(labels),
+        chunks=ch,
+        dtype=dtype,
+        meta=np.empty((0, 0, 0), dtype),
+        name=f"voxelize-{token}",
+    )
 
 
 def _render_mapped(data, *, labels, block_info=None):
     info = block_info[None]
     off = tuple(int(a) for a, _ in info["array-location"])
-    return _render_block(data, tuple(info["chunk-location"]), off, tuple(info["chunk-shape"]),
-                         labels)
+    return _render_block(
+        data, tuple(info["chunk-location"]), off, tuple(info["chunk-shape"]), labels
+    )
 
 
 # --------------------------------------------------------------------------- measuring
@@ -365,17 +376,20 @@ def image_measures_chunked(
     da = _require("dask.array")
     arr = as_image(image, "image", ndim=3)
     if not _is_dask(arr):
-        return S.image_measures(np.asarray(arr), spacing=spacing, directions=directions,
-                                rng=rng, n_lines=n_lines)
+        return S.image_measures(
+            np.asarray(arr), spacing=spacing, directions=directions, rng=rng, n_lines=n_lines
+        )
     if directions == "iur" or arr.shape[0] == 1:
         what = "'iur' test lines" if directions == "iur" else "a single-plane image"
         check_memory(
-            int(np.prod(arr.shape)) * arr.dtype.itemsize, "image",
+            int(np.prod(arr.shape)) * arr.dtype.itemsize,
+            "image",
             what=f"materialised image for {what} (use directions=3 or 13 for block-wise counts)",
         )
         local = np.asarray(_compute([arr], client)[0])
-        return S.image_measures(local, spacing=spacing, directions=directions, rng=rng,
-                                n_lines=n_lines)
+        return S.image_measures(
+            local, spacing=spacing, directions=directions, rng=rng, n_lines=n_lines
+        )
     if isinstance(directions, bool) or directions not in (3, 13):
         raise ValueError(f"directions must be 3, 13 or 'iur', got {directions!r}")
     sp = as_spacing(spacing, 3)
@@ -395,8 +409,11 @@ def image_measures_chunked(
         for by, (y0, y1) in enumerate(itertools.pairwise(bounds[1])):
             for bx, (x0, x1) in enumerate(itertools.pairwise(bounds[2])):
                 origin = (int(bz > 0), int(by > 0), int(bx > 0))
-                tasks.append(measure(ext[bz, by, bx], origin, (z1 - z0, y1 - y0, x1 - x0),
-                                     steps_gaxes, signed))
+                tasks.append(
+                    measure(
+                        ext[bz, by, bx], origin, (z1 - z0, y1 - y0, x1 - x0), steps_gaxes, signed
+                    )
+                )
                 where.append((z0, y0))
     results = _compute(tasks, client)
 
@@ -422,8 +439,13 @@ def image_measures_chunked(
         sv_ss = ss_err = math.nan
     S._warn_resolution(vv, sv_sv, sp, "image_measures", stacklevel=4)
     return Measures(
-        vv=vv, sv_ss=float(sv_ss), sv_sv=float(sv_sv), vv_err=float(vv_err),
-        sv_ss_err=float(ss_err), sv_sv_err=float(sv_err), method=f"voxels-{directions}",
+        vv=vv,
+        sv_ss=float(sv_ss),
+        sv_sv=float(sv_sv),
+        vv_err=float(vv_err),
+        sv_ss_err=float(ss_err),
+        sv_sv_err=float(sv_err),
+        method=f"voxels-{directions}",
         n_points=n_points,
     )
 
@@ -457,8 +479,9 @@ def _regular(chunks):
     return all(len(set(c[:-1])) <= 1 and c[-1] <= c[0] for c in chunks)
 
 
-def write_zarr(path, image, /, *, spacing=None, window=None, chunks=None, unit="rve",
-               client=None) -> Path:
+def write_zarr(
+    path, image, /, *, spacing=None, window=None, chunks=None, unit="rve", client=None
+) -> Path:
     """Store a 3-D image (numpy or dask) as a zarr array (format 3 with zarr >= 3), block by block.
 
     Parameters
@@ -535,13 +558,27 @@ def write_zarr(path, image, /, *, spacing=None, window=None, chunks=None, unit="
     path = Path(path)
     with _atomic_dir(path) as tmp:
         if hasattr(zarr, "create_array"):  # zarr >= 3
-            z = zarr.create_array(store=str(tmp), shape=arr.shape, chunks=zchunks,
-                                  dtype=arr.dtype, fill_value=0, zarr_format=3)
+            z = zarr.create_array(
+                store=str(tmp),
+                shape=arr.shape,
+                chunks=zchunks,
+                dtype=arr.dtype,
+                fill_value=0,
+                zarr_format=3,
+            )
         else:  # zarr 2 (not exercised by the tests, which run zarr 3)
-            z = zarr.open_array(str(tmp), mode="w", shape=arr.shape, chunks=zchunks,
-                                dtype=arr.dtype, fill_value=0)
-        z.attrs.update({_MARK: kind, "axes": "ZYX", "spacing": [float(s) for s in sp],
-                        "unit": unit, "window": win})
+            z = zarr.open_array(
+                str(tmp), mode="w", shape=arr.shape, chunks=zchunks, dtype=arr.dtype, fill_value=0
+            )
+        z.attrs.update(
+            {
+                _MARK: kind,
+                "axes": "ZYX",
+                "spacing": [float(s) for s in sp],
+                "unit": unit,
+                "window": win,
+            }
+        )
         stored = da.store(arr, z, lock=False, compute=False)
         _compute([stored], _default_client(client))
     return path

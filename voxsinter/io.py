@@ -103,8 +103,10 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
             return a.astype(out_dtype, copy=False)
 
     elif np.issubdtype(arr.dtype, np.floating):
-        finite = bool(arr.map_blocks(np.isfinite).all().compute()) if lazy else bool(
-            np.all(np.isfinite(arr))
+        finite = (
+            bool(arr.map_blocks(np.isfinite).all().compute())
+            if lazy
+            else bool(np.all(np.isfinite(arr)))
         )
         if not finite:
             raise ValueError("image must be finite (no NaN or inf) to be written")
@@ -359,4 +361,3 @@ def from_porespy(im) -> np.ndarray:
     if arr.dtype != np.bool_:
         raise TypeError(f"im must be a bool image (PoreSpy: True = pore), got dtype {arr.dtype}")
     return ~arr
-

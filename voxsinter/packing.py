@@ -39,8 +39,10 @@ _CORRECTION_TOL = 0.10
 # Repacks with radii grown by _GROW when the heap does not reach the lid everywhere.
 _MAX_REFILLS = 4
 _GROW = 1.04
+# ... and by this much when the radii were sized from a pilot packing's density (already close)
+_GROW_SIZED = 1.02
 # Solid the n balls hold, relative to the density a pilot packing reached (overfill margin).
-_FILL_MARGIN = 1.05
+_FILL_MARGIN = 1.10
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,8 +109,22 @@ def _as_box(box) -> np.ndarray:
     return as_window(box, "box")
 
 
-def _deposit(radii, box, *, penalty, exponent, max_rejections, step0, shrink, min_step, seed,
-             progress=False, trace_k=-1, trace_len=0, desc="packing"):
+def _deposit(
+    radii,
+    box,
+    *,
+    penalty,
+    exponent,
+    max_rejections,
+    step0,
+    shrink,
+    min_step,
+    seed,
+    progress=False,
+    trace_k=-1,
+    trace_len=0,
+    desc="packing",
+):
     """Run the kernels on radii already in deposition order.
 
     Returns (centers (n, 3), placed (n,) bool, full (bool: some particle was skipped at the lid
@@ -132,15 +148,35 @@ def _deposit(radii, box, *, penalty, exponent, max_rejections, step0, shrink, mi
         for start in range(0, n, _CHUNK):
             stop = min(n, start + _CHUNK)
             status = _k.pack_chunk(
-                start, stop, radii, centers, placed, lo, hi, float(penalty), float(exponent),
-                int(max_rejections), float(step0), float(shrink), float(min_step), head, nxt,
-                colmax, h, nc, rmax, cand, int(trace_k), trace,
+                start,
+                stop,
+                radii,
+                centers,
+                placed,
+                lo,
+                hi,
+                float(penalty),
+                float(exponent),
+                int(max_rejections),
+                float(step0),
+                float(shrink),
+                float(min_step),
+                head,
+                nxt,
+                colmax,
+                h,
+                nc,
+                rmax,
+                cand,
+                int(trace_k),
+                trace,
             )
             if status != 0:  # pragma: no cover - buffers are sized so this cannot happen
                 raise RuntimeError(f"packing kernel failed with status {status}")
             bar.update(stop - start)
-    full = bool(placed.sum() < n) and _heap_reaches_lid(centers[placed], radii[placed], lo, hi, h,
-                                                       nc, rmax)
+    full = bool(placed.sum() < n) and _heap_reaches_lid(
+        centers[placed], radii[placed], lo, hi, h, nc, rmax
+    )
     return centers, placed, full, trace
 
 
@@ -156,7 +192,7 @@ def _heap_reaches_lid(centers, radii, lo, hi, h, nc, rmax) -> bool:
     block = top[1:-1, 1:-1].copy()
     for dx in (0, 1, 2):
         for dy in (0, 1, 2):
-            np.maximum(block, top[dx:dx + nc[0], dy:dy + nc[1]], out=block)
+            np.maximum(block, top[dx : dx + nc[0], dy : dy + nc[1]], out=block)
     return bool(np.all(block >= hi[2] - 2.0 * rmax))
 
 
@@ -210,7 +246,7 @@ def pack(
     fill : float
         Upper bound of the sum of ball volumes / box volume the n radii are sized for, in (0, 2];
         must exceed the density the packing reaches so that the heap reaches the lid. With
-        ``mean_overlap`` the pilot packings measure that density and the radii are sized for 5%
+        ``mean_overlap`` the pilot packings measure that density and the radii are sized for 10%
         more than it (so only a few per cent of the particles are skipped at the lid).
     rng : numpy.random.Generator, int or None
         Source of randomness; the same seed gives the same packing.
@@ -242,12 +278,13 @@ def pack(
     reaches; that would underfill. Instead the radii are scaled so that the n balls hold
     ``fill`` (default 0.68) times the box volume, more than deposition can fit, so the heap reaches
     the lid and the RVE lies in packed material. When C is calibrated, the last pilot packing
-    tells the density deposition reaches, and the radii (and C with them) are shrunk to hold 5%
-    more than that: 14,301 requested particles then place about 14,200 instead of about 12,300
+    tells the density deposition reaches, and the radii (and C with them) are shrunk to hold 10%
+    more than that: 14,301 requested particles then place about 13,900 instead of about 12,300
     (``info["radius_rescale"]``). If no particle had to be skipped, or some 3 x 3
     block of cell-grid columns (cells are 2 R_max wide) has no sphere whose top comes within
-    2 R_max of the lid, the packing is redone with radii 4% larger (up to 4 times; then a
-    ValueError naming fill), C growing with the radii; the repacks are listed in
+    2 R_max of the lid, the packing is redone with radii 4% larger (2% when they were sized from
+    the pilot; up to 4 times; then a ValueError naming fill), C growing with the radii; the
+    repacks are listed in
     ``info["refills"]``.
 
     Calibration (``mean_overlap=``): the mean overlap scales like C^(-1/(P-1)). Pilot packings of
@@ -282,16 +319,22 @@ def pack(
     elif mean_overlap is None:
         mean_overlap = 0.005
     if mean_overlap is not None:
-        mean_overlap = as_float(mean_overlap, "mean_overlap", min_value=0.0, max_value=0.5,
-                                min_inclusive=False, max_inclusive=False)
+        mean_overlap = as_float(
+            mean_overlap,
+            "mean_overlap",
+            min_value=0.0,
+            max_value=0.5,
+            min_inclusive=False,
+            max_inclusive=False,
+        )
     exponent = as_float(exponent, "exponent", min_value=0.0, min_inclusive=False)
     box = _as_box(box)
     max_rejections = as_int(max_rejections, "max_rejections", min_value=1)
     step0 = as_float(step0, "step0", min_value=0.0, min_inclusive=False)
-    shrink = as_float(shrink, "shrink", min_value=0.0, max_value=1.0, min_inclusive=False,
-                      max_inclusive=False)
-    min_step = as_float(min_step, "min_step", min_value=0.0, max_value=step0,
-                        min_inclusive=False)
+    shrink = as_float(
+        shrink, "shrink", min_value=0.0, max_value=1.0, min_inclusive=False, max_inclusive=False
+    )
+    min_step = as_float(min_step, "min_step", min_value=0.0, max_value=step0, min_inclusive=False)
     fill = as_float(fill, "fill", min_value=0.0, max_value=2.0, min_inclusive=False)
     gen = as_rng(rng)
 
@@ -308,8 +351,13 @@ def pack(
             f"diameter {2 * radii.max():.4g} > box side {size.min():.4g}; ask for more "
             "particles or a larger box"
         )
-    knobs = dict(exponent=exponent, max_rejections=max_rejections, step0=step0, shrink=shrink,
-                 min_step=min_step)
+    knobs = dict(
+        exponent=exponent,
+        max_rejections=max_rejections,
+        step0=step0,
+        shrink=shrink,
+        min_step=min_step,
+    )
 
     calibration = []
     rescale = 1.0
@@ -329,8 +377,9 @@ def pack(
     refills, corrections = [], []
     while True:
         for attempt in range(_MAX_REFILLS + 1):
-            centers, placed, full, _ = _deposit(radii, box, penalty=penalty, seed=int(seeds[0]),
-                                                progress=progress, **knobs)
+            centers, placed, full, _ = _deposit(
+                radii, box, penalty=penalty, seed=int(seeds[0]), progress=progress, **knobs
+            )
             if full:
                 break
             refills.append({"fill": fill, "penalty": penalty, "n_placed": int(placed.sum())})
@@ -340,16 +389,20 @@ def pack(
                     f"{_MAX_REFILLS} repacks with larger radii (last fill {fill:.3g}); pass a "
                     "larger fill="
                 )
-            radii = radii * _GROW
-            fill *= _GROW**3
-            penalty *= _GROW  # C scales with the radius for the same overlap (force balance)
+            grow = _GROW_SIZED if rescale != 1.0 else _GROW
+            radii = radii * grow
+            fill *= grow**3
+            penalty *= grow  # C scales with the radius for the same overlap (force balance)
+            scale *= grow
             if 2.0 * radii.max() > size.min():
-                raise ValueError(
-                    "box is smaller than the largest particle after growing the radii"
-                )
+                raise ValueError("box is smaller than the largest particle after growing the radii")
         achieved = _mean_overlap_arrays(centers[placed], radii[placed])
-        if (mean_overlap is None or len(corrections) == _MAX_CORRECTIONS
-                or abs(achieved / mean_overlap - 1.0) <= _CORRECTION_TOL or not achieved > 0):
+        if (
+            mean_overlap is None
+            or len(corrections) == _MAX_CORRECTIONS
+            or abs(achieved / mean_overlap - 1.0) <= _CORRECTION_TOL
+            or not achieved > 0
+        ):
             break
         # the pilot's C missed on the real packing: one force-balance step on log C, repack
         corrections.append({"penalty": penalty, "mean_overlap": achieved})
@@ -361,7 +414,7 @@ def pack(
         n_placed=int(placed.sum()),
         n_skipped=int(n - placed.sum()),
         cv=cv,
-        median_radius=float(scale * (_GROW ** len(refills))),
+        median_radius=float(scale),
         fill=fill,
         radius_rescale=rescale,
         heap_full=full,
@@ -412,12 +465,24 @@ def _calibrate(radii, box, target, knobs, seeds, history, progress) -> float:
     best = None
     for it in range(_CALIBRATION_ITER):
         c = math.exp(logc)
-        centers, placed, _, _ = _deposit(pilot, pbox, penalty=c, seed=int(seeds[it]),
-                                         progress=progress, desc=f"calibrating C ({it + 1})",
-                                         **knobs)
+        centers, placed, _, _ = _deposit(
+            pilot,
+            pbox,
+            penalty=c,
+            seed=int(seeds[it]),
+            progress=progress,
+            desc=f"calibrating C ({it + 1})",
+            **knobs,
+        )
         mo = _mean_overlap_arrays(centers[placed], pilot[placed])
-        history.append({"penalty": c, "mean_overlap": mo, "n": int(placed.sum()),
-                        "placed_volume": float(np.sum(pilot[placed] ** 3) / np.sum(pilot**3))})
+        history.append(
+            {
+                "penalty": c,
+                "mean_overlap": mo,
+                "n": int(placed.sum()),
+                "placed_volume": float(np.sum(pilot[placed] ** 3) / np.sum(pilot**3)),
+            }
+        )
         if not mo > 0:
             logc -= 2.0  # no overlap at all: much softer
             continue
@@ -454,8 +519,11 @@ def _lattice_density(compact: Compact, points_per_axis: int = 100):
             coords.append(ax[a][i0:i1] - c[a])
         if any(s.start >= s.stop for s in sl):
             continue
-        d2 = (coords[0][:, None, None] ** 2 + coords[1][None, :, None] ** 2
-              + coords[2][None, None, :] ** 2)
+        d2 = (
+            coords[0][:, None, None] ** 2
+            + coords[1][None, :, None] ** 2
+            + coords[2][None, None, :] ** 2
+        )
         inside[sl[0], sl[1], sl[2]] |= d2 < r * r
     npts = m**3
     p = float(inside.sum()) / npts

@@ -51,13 +51,17 @@ def _isopores(ax, ca_edges, levels, saf_min=0.0):
             continue
         ax.plot(x[keep], saf[keep], color="0.35", lw=0.8, ls="--")
         ax.annotate(
-            f"PA/SA={c:.0e}", (x[keep][0], saf[keep][0]), fontsize=6, color="0.3",
-            ha="left", va="bottom", rotation=80,
+            f"PA/SA={c:.0e}",
+            (x[keep][0], saf[keep][0]),
+            fontsize=6,
+            color="0.3",
+            ha="left",
+            va="bottom",
+            rotation=80,
         )
 
 
-def plot_section_cells(section, cells=None, *, ax=None, spacing=None, connectivity=1,
-                       title=None):
+def plot_section_cells(section, cells=None, *, ax=None, spacing=None, connectivity=1, title=None):
     """A section with its SKIZ cell outlines over the pores.
 
     Parameters
@@ -211,8 +215,14 @@ def plot_saf_ca_map_3d(m, *, ax=None, title=None):
         top = h.max()
         colours = colormaps["viridis"](h.ravel()[keep] / top)
         ax.bar3d(
-            xc.ravel()[keep], yc.ravel()[keep], np.zeros(keep.sum()), dx.ravel()[keep],
-            dy.ravel()[keep], h.ravel()[keep], color=colours, shade=True,
+            xc.ravel()[keep],
+            yc.ravel()[keep],
+            np.zeros(keep.sum()),
+            dx.ravel()[keep],
+            dy.ravel()[keep],
+            h.ravel()[keep],
+            color=colours,
+            shade=True,
         )
     ax.set_xlim(m.ca_edges[0], m.ca_edges[-1])
     ax.set_ylim(m.saf_edges[0], m.saf_edges[-1])
@@ -293,8 +303,13 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
     else:
         ax.scatter(path.log_ca[ok], path.saf[ok], color="C0", zorder=3, s=40)
         for k in np.flatnonzero(ok):
-            ax.annotate(f"{k}", (path.log_ca[k], path.saf[k]), textcoords="offset points",
-                        xytext=(5, -10), fontsize=7)
+            ax.annotate(
+                f"{k}",
+                (path.log_ca[k], path.saf[k]),
+                textcoords="offset points",
+                xytext=(5, -10),
+                fontsize=7,
+            )
     for k, mv in enumerate(path.moves):
         if not (ok[k] and ok[k + 1]):
             continue
@@ -302,8 +317,9 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
         p1 = (path.log_ca[k + 1], path.saf[k + 1])
         ax.annotate("", p1, p0, arrowprops=dict(arrowstyle="->", color="C3", lw=1.5), zorder=2)
         mid = (0.5 * (p0[0] + p1[0]), 0.5 * (p0[1] + p1[1]))
-        ax.annotate(f"({mv})", mid, textcoords="offset points", xytext=(4, 4), fontsize=8,
-                    color="C3")
+        ax.annotate(
+            f"({mv})", mid, textcoords="offset points", xytext=(4, 4), fontsize=8, color="C3"
+        )
     ax.set_xlim(edges[0], edges[-1])
     ax.set_ylim(*saf_lim)
     ax.set_xlabel("log10(CA/SA)")
@@ -313,8 +329,9 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
     return fig
 
 
-def plot_densification(curve_or_curves, *, ax=None, measure=None, labels=None, errorbars=True,
-                       title=None):
+def plot_densification(
+    curve_or_curves, *, ax=None, measure=None, labels=None, errorbars=True, title=None
+):
     """Sbar_SS against V_V^S along one or more densification curves, with error bars.
 
     Parameters
@@ -389,8 +406,17 @@ def plot_densification(curve_or_curves, *, ax=None, measure=None, labels=None, e
             name = names[k] if names is not None else (None if single else f"curve {k + 1}")
             label = src if name is None else (name if len(sources) == 1 else f"{name} ({src})")
             if errorbars:
-                ax.errorbar(x, y, xerr=c.column(f"{src}_vv_err"), yerr=c.column(f"{src}_sss_err"),
-                            marker="o", ms=3.5, lw=1.2, capsize=2, label=label)
+                ax.errorbar(
+                    x,
+                    y,
+                    xerr=c.column(f"{src}_vv_err"),
+                    yerr=c.column(f"{src}_sss_err"),
+                    marker="o",
+                    ms=3.5,
+                    lw=1.2,
+                    capsize=2,
+                    label=label,
+                )
             else:
                 ax.plot(x, y, marker="o", ms=3.5, lw=1.2, label=label)
     ax.set_xlabel("V_V^S")

@@ -181,13 +181,15 @@ def sphere_measures(
     total = int(alloc.sum())
     values = dict.fromkeys(names, 0.0)
     errors = dict.fromkeys(names, 0.0)
-    with progress_bar(total=total, desc=f"sphere_measures ({method})", enabled=progress,
-                      unit="pt") as bar:
+    with progress_bar(
+        total=total, desc=f"sphere_measures ({method})", enabled=progress, unit="pt"
+    ) as bar:
         for e, name in enumerate(names):
             if not active[e] or alloc[e] == 0:
                 continue
-            values[name], errors[name], n = _estimate(setup, name, method, int(alloc[e]), gen,
-                                                      n_scrambles, bar)
+            values[name], errors[name], n = _estimate(
+                setup, name, method, int(alloc[e]), gen, n_scrambles, bar
+            )
             used += n
     return Measures(
         vv=float(values["vv"]),
@@ -272,8 +274,9 @@ class _Setup:
         cell = max(cell, float(self.size.max()) / 1024.0)
         self.cell = cell
         if lines:
-            cell = max(0.5 * float(radii.mean()),
-                       math.sqrt(float(np.prod(self.size[:2])) / _MAX_CELLS))
+            cell = max(
+                0.5 * float(radii.mean()), math.sqrt(float(np.prod(self.size[:2])) / _MAX_CELLS)
+            )
             cell = max(cell, float(self.size[:2].max()) / 4096.0)
             self.cell = cell
             self.grid = _k.build_columns(self.centers, self.radii, self.lo, self.hi, cell)
@@ -322,22 +325,47 @@ class _Setup:
         if name == "vv" and self.lines:
             shape, start, items = self.grid
             out = np.empty(len(u))
-            _k.chord_fractions(u, self.lo, self.hi, self.cell, shape, start, items,
-                               self.centers, self.radii, out)
+            _k.chord_fractions(
+                u, self.lo, self.hi, self.cell, shape, start, items, self.centers, self.radii, out
+            )
             return float(out.sum()), float(np.dot(out, out))
         if name == "vv":
             shape, start, items = self.grid
-            k = _k.count_volume(u, self.lo, self.size, self.cell, shape, start, items,
-                                self.centers, self.radii)
+            k = _k.count_volume(
+                u, self.lo, self.size, self.cell, shape, start, items, self.centers, self.radii
+            )
         elif name == "sv_sv":
-            k = _k.count_surface(u, self.sphere_cdf, self.sphere_guide, self.sphere_which,
-                                 self.centers,
-                                 self.radii, self.indptr, self.nbr, self.lo, self.hi)
+            k = _k.count_surface(
+                u,
+                self.sphere_cdf,
+                self.sphere_guide,
+                self.sphere_which,
+                self.centers,
+                self.radii,
+                self.indptr,
+                self.nbr,
+                self.lo,
+                self.hi,
+            )
         else:
             i, j, c, a, t1, t2 = self.disc
-            k = _k.count_discs(u, self.disc_cdf, self.disc_guide, i, j, c, a, t1, t2,
-                               self.centers, self.radii,
-                               self.indptr, self.nbr, self.lo, self.hi)
+            k = _k.count_discs(
+                u,
+                self.disc_cdf,
+                self.disc_guide,
+                i,
+                j,
+                c,
+                a,
+                t1,
+                t2,
+                self.centers,
+                self.radii,
+                self.indptr,
+                self.nbr,
+                self.lo,
+                self.hi,
+            )
         return float(k), float(k)
 
 

@@ -193,9 +193,7 @@ def _prepare(image, ndim, name="image"):
     else:
         is_labels = True
         if np.issubdtype(arr.dtype, np.signedinteger) and arr.min() < 0:
-            raise ValueError(
-                f"{name} labels must be >= 0 (0 = void), got a minimum of {arr.min()}"
-            )
+            raise ValueError(f"{name} labels must be >= 0 (0 = void), got a minimum of {arr.min()}")
     return np.ascontiguousarray(arr), is_labels
 
 
@@ -398,7 +396,11 @@ def image_measures(
         from voxsinter.chunked import image_measures_chunked
 
         return image_measures_chunked(
-            image, spacing=spacing, directions=directions, rng=rng, n_lines=n_lines,
+            image,
+            spacing=spacing,
+            directions=directions,
+            rng=rng,
+            n_lines=n_lines,
             client=client,
         )
     if client is not None:
@@ -428,8 +430,10 @@ def image_measures(
         sv_ss = _iur_estimate(best, counts[:, 1], length, len(steps))
         per_set = np.array(
             [
-                [_iur_estimate(best[sets == q], c[sets == q], length[sets == q], len(steps))
-                 for c in (counts[:, 0], counts[:, 1])]
+                [
+                    _iur_estimate(best[sets == q], c[sets == q], length[sets == q], len(steps))
+                    for c in (counts[:, 0], counts[:, 1])
+                ]
                 for q in range(_IUR_SETS)
             ]
         )
@@ -455,7 +459,9 @@ def image_measures(
         sv_sv=float(sv_sv),
         vv_err=float(vv_err),
         sv_ss_err=float(ss_err),
-        sv_sv_err=float(sv_err), method=method, n_points=n_points,
+        sv_sv_err=float(sv_err),
+        method=method,
+        n_points=n_points,
     )
 
 
@@ -565,5 +571,7 @@ def section_measures(section, /, *, spacing=None, directions=4) -> Measures:
         sv_sv=float(sv_sv),
         vv_err=float(vv_err),
         sv_ss_err=float(ss_err),
-        sv_sv_err=float(sv_err), method=f"section-{directions}", n_points=n_points,
+        sv_sv_err=float(sv_err),
+        method=f"section-{directions}",
+        n_points=n_points,
     )

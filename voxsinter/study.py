@@ -26,7 +26,9 @@ import json
 import math
 import os
 import platform
+import signal
 import sys
+import threading
 import time
 import warnings
 from contextlib import contextmanager
@@ -153,7 +155,36 @@ def run_scene(
     out = Path(out)
     say = log or (lambda msg: None)
     run = _Run(scene, out, progress=progress, say=say)
-    return run.execute(resume=resume)
+    with _stop_on_first_ctrl_c(say) as stop:
+        run.stop = stop
+        return run.execute(resume=resume)
+
+
+@contextmanager
+def _stop_on_first_ctrl_c(say):
+    """The first Ctrl-C (SIGINT) asks the run to stop after the step under way; a second one
+    interrupts at once.
+
+    Stopping between steps, rather than raising KeyboardInterrupt wherever the signal lands,
+    never interrupts numba's compiler or thread pool mid-way (which can crash the interpreter).
+    Signal handlers can only be set from the main thread; elsewhere Ctrl-C keeps its default.
+    """
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+        say("Ctrl-C: stopping after the step under way (press Ctrl-C again to abort now)")
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class _Run:
@@ -170,6 +201,7 @@ class _Run:
         self.maps: list = []
         self.map_vv: list[float] = []
         self.manifest: dict = {}
+        self.stop = threading.Event()  # set by Ctrl-C: stop after the step under way
 
     # ---- bookkeeping ------------------------------------------------------------------
     def _write_manifest(self, status: str, **extra):
@@ -214,10 +246,14 @@ class _Run:
                 if spec["step"] in done_steps:
                     self._reload_step(spec)
                     continue
+                if self.stop.is_set():
+                    raise KeyboardInterrupt
                 compact, extra = spec["make"]()
                 self._measure_step(spec, compact, extra)
                 self._write_csv()
                 self._write_manifest("running", steps=[s["label"] for s in steps])
+            if self.stop.is_set():
+                raise KeyboardInterrupt
             self._final_outputs(green)
         except KeyboardInterrupt:
             self._write_csv()

@@ -304,7 +304,8 @@ def _offset_table(sy: float, sx: float, radius: int):
     ny = math.floor(radius * smin / sy)
     nx = math.floor(radius * smin / sx)
     oy, ox = np.meshgrid(
-        np.arange(-ny, ny + 1, dtype=np.int32), np.arange(-nx, nx + 1, dtype=np.int32),
+        np.arange(-ny, ny + 1, dtype=np.int32),
+        np.arange(-nx, nx + 1, dtype=np.int32),
         indexing="ij",
     )
     oy, ox = oy.ravel(), ox.ravel()
@@ -527,11 +528,25 @@ def tessellate(
     area = float(solid.size * spacing[0] * spacing[1])
     k = ca.size
     table = CellTable(
-        ca=ca, pa=pa, saf=_saf(ca, pa), sa=np.full(k, area), touches_edge=edge,
-        label=labels, section=np.zeros(k, np.int64), sections=np.array([[-1, 0]], np.int64),
-        section_areas=np.array([area]), section_has_pores=np.array([bool((~solid).any())]),
-        section_area=area, total_ca=total_ca, total_pa=total_pa, n_total=n_total, n_edge=n_edge,
-        cell_labels=image, spacing=spacing, connectivity=connectivity, include_edge=include_edge,
+        ca=ca,
+        pa=pa,
+        saf=_saf(ca, pa),
+        sa=np.full(k, area),
+        touches_edge=edge,
+        label=labels,
+        section=np.zeros(k, np.int64),
+        sections=np.array([[-1, 0]], np.int64),
+        section_areas=np.array([area]),
+        section_has_pores=np.array([bool((~solid).any())]),
+        section_area=area,
+        total_ca=total_ca,
+        total_pa=total_pa,
+        n_total=n_total,
+        n_edge=n_edge,
+        cell_labels=image,
+        spacing=spacing,
+        connectivity=connectivity,
+        include_edge=include_edge,
     )
     _readonly(*(getattr(table, f) for f in CellTable.__dataclass_fields__))
     return table
@@ -665,12 +680,25 @@ def tessellate_sections(
 
     ca_a, pa_a = cat(ca, np.float64), cat(pa, np.float64)
     table = CellTable(
-        ca=ca_a, pa=pa_a, saf=_saf(ca_a, pa_a), sa=cat(sa, np.float64),
-        touches_edge=cat(edge, bool), label=cat(lab, np.int64), section=cat(sec, np.int64),
-        sections=np.array(jobs, np.int64).reshape(-1, 2), section_areas=areas,
-        section_has_pores=has_pores, section_area=float(areas.sum()), total_ca=total_ca,
-        total_pa=total_pa, n_total=n_total, n_edge=n_edge, cell_labels=None, spacing=spacing3,
-        connectivity=connectivity, include_edge=include_edge,
+        ca=ca_a,
+        pa=pa_a,
+        saf=_saf(ca_a, pa_a),
+        sa=cat(sa, np.float64),
+        touches_edge=cat(edge, bool),
+        label=cat(lab, np.int64),
+        section=cat(sec, np.int64),
+        sections=np.array(jobs, np.int64).reshape(-1, 2),
+        section_areas=areas,
+        section_has_pores=has_pores,
+        section_area=float(areas.sum()),
+        total_ca=total_ca,
+        total_pa=total_pa,
+        n_total=n_total,
+        n_edge=n_edge,
+        cell_labels=None,
+        spacing=spacing3,
+        connectivity=connectivity,
+        include_edge=include_edge,
     )
     _readonly(*(getattr(table, f) for f in CellTable.__dataclass_fields__))
     return table
@@ -781,8 +809,15 @@ def saf_ca_map(
         peak = peak_s = None
     _readonly(counts, ca_edges, saf_edges)
     return SafCaMap(
-        counts=counts, ca_edges=ca_edges, saf_edges=saf_edges, peak=peak, peak_smoothed=peak_s,
-        n_cells=n_cells, n_outside=int(cells.n - n_cells), smooth=smooth, vv=vv,
+        counts=counts,
+        ca_edges=ca_edges,
+        saf_edges=saf_edges,
+        peak=peak,
+        peak_smoothed=peak_s,
+        n_cells=n_cells,
+        n_outside=int(cells.n - n_cells),
+        smooth=smooth,
+        vv=vv,
     )
 
 
@@ -872,6 +907,13 @@ def peak_path(maps, *, vv=None, smoothed=True) -> PeakPath:
         arrs.append(vv_arr)
     _readonly(*arrs)
     return PeakPath(
-        log_ca=log_ca, saf=saf, vv=vv_arr, moves=tuple(moves), d_log_ca=arrs[2], d_saf=arrs[3],
-        ca_step=arrs[4], saf_step=arrs[5], smoothed=bool(smoothed),
+        log_ca=log_ca,
+        saf=saf,
+        vv=vv_arr,
+        moves=tuple(moves),
+        d_log_ca=arrs[2],
+        d_saf=arrs[3],
+        ca_step=arrs[4],
+        saf_step=arrs[5],
+        smoothed=bool(smoothed),
     )

@@ -134,8 +134,7 @@ def contact_blocks(normal, d_ij, d_ji, weight, mu_n, mu_t):
     return kii, kjj, kij
 
 
-def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0,
-             length=None):
+def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0, length=None):
     """Reduced stiffness K (BSR, 6 x 6 blocks) and right-hand side b over the free particles.
 
     Parameters
@@ -203,8 +202,9 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
     fi, fj = ri >= 0, rj >= 0
     for rows, blocks, mask in ((ri, kii, fi), (rj, kjj, fj)):
         for c in range(36):
-            diag[:, c] += np.bincount(rows[mask], weights=blocks[mask].reshape(-1, 36)[:, c],
-                                      minlength=nf)
+            diag[:, c] += np.bincount(
+                rows[mask], weights=blocks[mask].reshape(-1, 36)[:, c], minlength=nf
+            )
     diag = diag.reshape(nf, 6, 6)
     drag = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n,))[free]
     idx = np.arange(3, 6)
@@ -296,8 +296,20 @@ def _cg(K, b, x0, M, atol, maxiter):
     return x, count[0]
 
 
-def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None, maxiter=None,
-          drag=None, max_outer=200, length=None):
+def solve(
+    K,
+    b,
+    *,
+    solver="direct",
+    tol=1e-10,
+    x0=None,
+    centers=None,
+    cache=None,
+    maxiter=None,
+    drag=None,
+    max_outer=200,
+    length=None,
+):
     """Solve K0 x = b, K0 = K - diag(drag), by proximal iterations on the regularised K.
 
     Parameters
@@ -361,8 +373,12 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
         Kc = K.tocsr()
         K0 = (Kc - sp.diags(dvec)).tocsr() if np.any(dvec) else Kc
         if solver == "direct":
-            lu = spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                           options={"SymmetricMode": True})
+            lu = spla.splu(
+                K.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
             Minv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=np.float64)
             setup = time.perf_counter() - t0
         elif solver == "cg":
@@ -378,7 +394,11 @@ def solve(K, b, *, solver="direct", tol=1e-10, x0=None, centers=None, cache=None
             if ml is None:
                 Bn = rigid_modes(np.asarray(centers, dtype=np.float64), length)
                 ml = pyamg.smoothed_aggregation_solver(
-                    K, B=Bn, symmetry="hermitian", coarse_solver="splu", max_coarse=600,
+                    K,
+                    B=Bn,
+                    symmetry="hermitian",
+                    coarse_solver="splu",
+                    max_coarse=600,
                     strength=("symmetric", {"theta": 0.0}),
                     smooth=("jacobi", {"omega": 4.0 / 3.0}),
                 )

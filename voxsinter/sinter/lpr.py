@@ -234,8 +234,9 @@ class _Problem:
         self.weight = choice(weight, "weight", ("area", "none"))
         self.solver = choice(solver, "solver", ("auto", "direct", "cg", "amg"))
         self.tol = as_float(tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False)
-        self.spin_drag = as_float(spin_drag, "spin_drag", min_value=0.0, max_value=1.0,
-                                  min_inclusive=False)
+        self.spin_drag = as_float(
+            spin_drag, "spin_drag", min_value=0.0, max_value=1.0, min_inclusive=False
+        )
         self.center = center
 
     def velocities(self, centers, radii, i, j, *, x0=None, cache=None) -> LPRVelocities:
@@ -269,8 +270,21 @@ class _Problem:
             cdrag = self.spin_drag * min(self.mu_n, self.mu_t) * float(np.median(w))
         else:
             cdrag = 0.0
-        K, b, _ = assemble(n, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n,
-                           mu_t=self.mu_t, free=free, drag=cdrag, length=radii)
+        K, b, _ = assemble(
+            n,
+            i,
+            j,
+            normal,
+            d_ij,
+            d_ji,
+            w,
+            v0,
+            mu_n=self.mu_n,
+            mu_t=self.mu_t,
+            free=free,
+            drag=cdrag,
+            length=radii,
+        )
         nf = int(free.sum())
         solver = self.solver
         if solver == "auto":
@@ -281,20 +295,41 @@ class _Problem:
             xs[:, 3:] *= radii[:, None]
             xg = xs[free].reshape(-1)
         t1 = time.perf_counter()
-        x, info = solve(K, b, solver=solver, tol=self.tol, x0=xg, centers=centers[free],
-                        cache=cache, drag=None, length=radii[free])
+        x, info = solve(
+            K,
+            b,
+            solver=solver,
+            tol=self.tol,
+            x0=xg,
+            centers=centers[free],
+            cache=cache,
+            drag=None,
+            length=radii[free],
+        )
         u = np.zeros((n, 6))
         u[free] = x.reshape(nf, 6)
         u[:, 3:] /= radii[:, None]
         drag = cdrag
-        forces = contact_forces(u, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n,
-                                mu_t=self.mu_t)
+        forces = contact_forces(u, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n, mu_t=self.mu_t)
         phi = _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, self.mu_n, self.mu_t)
         fscale = float(np.max(w * self.mu_n * v0)) if len(i) else 0.0
         return LPRVelocities(
-            velocities=u, held=held, fixed=fixed, i=i, j=j, forces=forces, normal=normal,
-            d_ij=d_ij, d_ji=d_ji, weight=w, v0=v0, drag=drag, dissipation=phi,
-            force_scale=fscale, info=info, assembly_seconds=t1 - t0,
+            velocities=u,
+            held=held,
+            fixed=fixed,
+            i=i,
+            j=j,
+            forces=forces,
+            normal=normal,
+            d_ij=d_ij,
+            d_ji=d_ji,
+            weight=w,
+            v0=v0,
+            drag=drag,
+            dissipation=phi,
+            force_scale=fscale,
+            info=info,
+            assembly_seconds=t1 - t0,
         )
 
 
@@ -373,8 +408,17 @@ def lpr_velocities(
     """
     if not isinstance(compact, Compact):
         raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
-    prob = _Problem(mu_n=mu_n, mu_t=mu_t, v0=v0, rate=rate, weight=weight, solver=solver,
-                    tol=tol, spin_drag=spin_drag, center=compact.rve.mean(axis=0))
+    prob = _Problem(
+        mu_n=mu_n,
+        mu_t=mu_t,
+        v0=v0,
+        rate=rate,
+        weight=weight,
+        solver=solver,
+        tol=tol,
+        spin_drag=spin_drag,
+        center=compact.rve.mean(axis=0),
+    )
     c = find_contacts(compact.centers, compact.radii)
     return prob.velocities(compact.centers, compact.radii, c.i, c.j)
 
@@ -410,8 +454,14 @@ def _fallback_vv(compact: Compact, n_points: int, rng) -> Measures:
         hit = dm["v"] < compact.radii[dm["j"]]
         inside[dm["i"][hit]] = True
     p = inside.mean()
-    return Measures(vv=float(p), sv_ss=np.nan, sv_sv=np.nan,
-                    vv_err=float(np.sqrt(p * (1 - p) / m)), method="qmc-vv", n_points=m)
+    return Measures(
+        vv=float(p),
+        sv_ss=np.nan,
+        sv_sv=np.nan,
+        vv_err=float(np.sqrt(p * (1 - p) / m)),
+        method="qmc-vv",
+        n_points=m,
+    )
 
 
 def _measure(compact: Compact, method: str, n_points: int, rng) -> Measures:
@@ -559,10 +609,20 @@ class LPRRun:
     def _record_state(self, compact, dt, info, ncont, tc, ta, rebuilt):
         meas = _measure(compact, self.measure_method, self._set.n_points, self._rng)
         shrink = 1.0 - self._rms(compact.centers) / self._L0 if self._L0 > 0 else 0.0
-        return LPRState(compact=compact, step=self._step, time=self._time, dt=dt,
-                        vv=float(meas.vv), measures=meas, shrinkage=float(shrink), solve=info,
-                        n_contacts=ncont, contacts_seconds=tc, assembly_seconds=ta,
-                        rebuilt=rebuilt)
+        return LPRState(
+            compact=compact,
+            step=self._step,
+            time=self._time,
+            dt=dt,
+            vv=float(meas.vv),
+            measures=meas,
+            shrinkage=float(shrink),
+            solve=info,
+            n_contacts=ncont,
+            contacts_seconds=tc,
+            assembly_seconds=ta,
+            rebuilt=rebuilt,
+        )
 
     @property
     def last(self) -> LPRState:
@@ -573,8 +633,10 @@ class LPRRun:
 
     def __repr__(self) -> str:
         s = self._current
-        return (f"LPRRun(status={self.status!r}, step={s.step}, time={s.time:.4g}, "
-                f"vv={s.vv:.4f}, states={len(self.states)})")
+        return (
+            f"LPRRun(status={self.status!r}, step={s.step}, time={s.time:.4g}, "
+            f"vv={s.vv:.4f}, states={len(self.states)})"
+        )
 
     def _done(self) -> bool:
         if self.status != "running":
@@ -638,9 +700,8 @@ class LPRRun:
         info = dict(comp.info)
         info["lpr_step"] = self._step
         new = comp.replace(centers=xn, radii=rn, info=info)
-        keep = (self._step % s.record_every == 0)
-        state = self._record_state(new, dt, sol.info, len(sol.i), tc, sol.assembly_seconds,
-                                   rebuilt)
+        keep = self._step % s.record_every == 0
+        state = self._record_state(new, dt, sol.info, len(sol.i), tc, sol.assembly_seconds, rebuilt)
         self._current = state
         if keep:
             self.states.append(state)
@@ -653,7 +714,9 @@ class LPRRun:
                 warnings.warn(
                     f"LPR step {self._step}: the compact's bounding box is {margin:.3g} from the "
                     f"RVE (half its green margin); the run stops when it enters the RVE",
-                    LPRBoundaryWarning, stacklevel=3)
+                    LPRBoundaryWarning,
+                    stacklevel=3,
+                )
         if not keep and (self.status != "running" or self._done()):
             self.states.append(state)
         return state
@@ -668,8 +731,9 @@ class LPRRun:
         yield from list(self.states)
         if self._done():
             return
-        bar = progress_bar(total=self._set.max_steps, desc="LPR", enabled=self._set.progress,
-                           unit="step")
+        bar = progress_bar(
+            total=self._set.max_steps, desc="LPR", enabled=self._set.progress, unit="step"
+        )
         bar.update(self._step)
         try:
             while not self._done():
@@ -708,8 +772,9 @@ class LPRRun:
         """Change the solver (and tolerance) for the following steps."""
         self._prob.solver = choice(solver, "solver", ("auto", "direct", "cg", "amg"))
         if tol is not None:
-            self._prob.tol = as_float(tol, "tol", min_value=0.0, max_value=1e-2,
-                                      min_inclusive=False)
+            self._prob.tol = as_float(
+                tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False
+            )
 
 
 def sinter_lpr(
@@ -815,16 +880,24 @@ def sinter_lpr(
     """
     if not isinstance(compact, Compact):
         raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
-    prob = _Problem(mu_n=mu_n, mu_t=mu_t, v0=v0, rate=rate, weight=weight, solver=solver,
-                    tol=tol, spin_drag=spin_drag, center=compact.rve.mean(axis=0))
+    prob = _Problem(
+        mu_n=mu_n,
+        mu_t=mu_t,
+        v0=v0,
+        rate=rate,
+        weight=weight,
+        solver=solver,
+        tol=tol,
+        spin_drag=spin_drag,
+        center=compact.rve.mean(axis=0),
+    )
     if skin is None:
         skin = 0.25 * float(np.median(compact.radii)) if compact.n else 0.0
     settings = _Settings(
         until_vv=as_float(until_vv, "until_vv", min_value=0.0, max_value=1.0),
         max_steps=as_int(max_steps, "max_steps", min_value=0),
         dt=None if dt is None else as_float(dt, "dt", min_value=0.0, min_inclusive=False),
-        max_move=as_float(max_move, "max_move", min_value=0.0, max_value=1.0,
-                          min_inclusive=False),
+        max_move=as_float(max_move, "max_move", min_value=0.0, max_value=1.0, min_inclusive=False),
         skin=as_float(skin, "skin", min_value=0.0),
         conserve_volume=bool(conserve_volume),
         measure=choice(measure, "measure", ("auto", "exact", "qmc", "mc")),
