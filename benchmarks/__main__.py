@@ -85,6 +85,37 @@ def summarise(results: dict[str, list[dict] | str], quick: bool, seconds: dict) 
     return "\n".join(lines) + "\n"
 
 
+def _parse_cell(v: str):
+    if v in ("True", "False"):
+        return v == "True"
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def from_results() -> tuple[dict, dict]:
+    """Rows of every script's committed CSV: the full-mode one, else the quick one (marked)."""
+    import csv
+
+    results, modes = {}, {}
+    full_dir = HERE / "results"
+    for name in discover():
+        path = full_dir / f"{name}.csv"
+        modes[name] = "full"
+        if not path.exists():
+            path, modes[name] = full_dir / "quick" / f"{name}_quick.csv", "quick"
+        if not path.exists():
+            results[name], modes[name] = "no results committed", "none"
+            continue
+        with open(path, newline="") as fh:
+            rows = [
+                {k: _parse_cell(v) for k, v in r.items() if v != ""} for r in csv.DictReader(fh)
+            ]
+        results[name] = rows
+    return results, modes
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m benchmarks",
@@ -93,7 +124,28 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--quick", action="store_true", help="small sizes, a few minutes in all")
     ap.add_argument("--only", nargs="*", default=None, help="run only these benchmarks")
+    ap.add_argument(
+        "--from-results",
+        action="store_true",
+        help="run nothing: summarise the committed CSVs in benchmarks/results/ "
+        "(full mode where present, else quick) into summary.md",
+    )
     args = ap.parse_args(argv)
+    if args.from_results:
+        results, modes = from_results()
+        text = summarise(results, False, {})
+        text = text.replace(
+            "Wall time per script: ",
+            "Mode of each script's committed CSV: "
+            + ", ".join(f"{k} {v}" for k, v in modes.items())
+            + ".",
+        )
+        text = text.replace(
+            "# Benchmark summary (full mode)", "# Benchmark summary (committed results)"
+        )
+        (HERE / "results" / "summary.md").write_text(text)
+        print(text)
+        return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
     names = args.only or discover()
     results: dict = {}

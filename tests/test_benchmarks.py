@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.__main__ import summarise  # noqa: E402
+from benchmarks.__main__ import discover, from_results, summarise  # noqa: E402
 from benchmarks.bench_error_vs_time import pareto  # noqa: E402
 from benchmarks.bench_scaling import exponent  # noqa: E402
 
@@ -150,3 +150,16 @@ def test_exponent_of_power_law():
     sizes = [10.0, 100.0, 1000.0]
     assert exponent(sizes, [3e-3 * n**1.5 for n in sizes]) == pytest.approx(1.5, rel=1e-12)
     assert math.isnan(exponent([10.0], [1.0]))
+
+
+def test_every_script_has_committed_results_with_targets():
+    """The committed CSVs (summarised by ``python -m benchmarks --from-results``) cover every
+    script, and the rows that name a target carry a boolean pass mark."""
+    results, modes = from_results()
+    assert set(results) == set(discover())
+    for name, rows in results.items():
+        assert modes[name] in ("full", "quick"), f"{name}: no committed results"
+        assert rows, name
+        for r in rows:
+            if "target" in r:
+                assert isinstance(r.get("passed"), bool), (name, r.get("name"))
