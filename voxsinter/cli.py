@@ -131,6 +131,10 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_bench(args) -> int:
+    import os
+
+    if os.path.isfile(os.path.join(os.getcwd(), "benchmarks", "__main__.py")):
+        sys.path.insert(0, os.getcwd())  # the suite lives in the clone, not in the package
     try:
         from benchmarks.__main__ import main as bench_main
     except ImportError:
