@@ -33,7 +33,6 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -370,7 +369,6 @@ def image_measures_chunked(
     True
     """
     from voxsinter import stereology as S
-    from voxsinter.measures import Measures
 
     dask = _require("dask")
     da = _require("dask.array")
@@ -435,18 +433,19 @@ def image_measures_chunked(
     pl_sv, pl_ss, se_sv, se_ss, n_points = S._lattice_from_groups(grouped, shape, steps, sp)
     sv_sv, sv_err = S._combine(w, pl_sv, se_sv)
     sv_ss, ss_err = S._combine(w, pl_ss, se_ss)
-    if arr.dtype == np.bool_:
-        sv_ss = ss_err = math.nan
-    S._warn_resolution(vv, sv_sv, sp, "image_measures", stacklevel=4)
-    return Measures(
-        vv=vv,
-        sv_ss=float(sv_ss),
-        sv_sv=float(sv_sv),
-        vv_err=float(vv_err),
-        sv_ss_err=float(ss_err),
-        sv_sv_err=float(sv_err),
+    return S._measures(
+        vv,
+        vv_err,
+        sv_sv,
+        sv_err,
+        sv_ss,
+        ss_err,
+        is_labels=arr.dtype != np.bool_,
+        spacing=sp,
+        what="image_measures",
         method=f"voxels-{directions}",
         n_points=n_points,
+        stacklevel=5,
     )
 
 

@@ -281,6 +281,38 @@ def _warn_resolution(vv, sv_sv, spacing, what, stacklevel=3):
         )
 
 
+def _measures(
+    vv,
+    vv_err,
+    sv_sv,
+    sv_err,
+    sv_ss,
+    ss_err,
+    *,
+    is_labels,
+    spacing,
+    what,
+    method,
+    n_points,
+    stacklevel=4,
+):
+    """The Measures of an image: S_V^SS is NaN for bool solids (no grain boundaries to see), and
+    an under-resolved image warns (``stacklevel`` points at the public caller)."""
+    if not is_labels:
+        sv_ss = ss_err = math.nan
+    _warn_resolution(vv, sv_sv, spacing, what, stacklevel=stacklevel)
+    return Measures(
+        vv=vv,
+        sv_ss=float(sv_ss),
+        sv_sv=float(sv_sv),
+        vv_err=float(vv_err),
+        sv_ss_err=float(ss_err),
+        sv_sv_err=float(sv_err),
+        method=method,
+        n_points=n_points,
+    )
+
+
 def _is_dask(image) -> bool:
     """True for a dask array (checked without importing dask)."""
     return type(image).__module__.startswith("dask.") and hasattr(image, "chunks")
@@ -450,16 +482,16 @@ def image_measures(
         sv_sv, sv_err = _combine(w, pl_sv, se_sv)
         sv_ss, ss_err = _combine(w, pl_ss, se_ss)
         method = f"voxels-{directions}"
-    if not is_labels:
-        sv_ss = ss_err = math.nan
-    _warn_resolution(vv, sv_sv, sp, "image_measures")
-    return Measures(
-        vv=vv,
-        sv_ss=float(sv_ss),
-        sv_sv=float(sv_sv),
-        vv_err=float(vv_err),
-        sv_ss_err=float(ss_err),
-        sv_sv_err=float(sv_err),
+    return _measures(
+        vv,
+        vv_err,
+        sv_sv,
+        sv_err,
+        sv_ss,
+        ss_err,
+        is_labels=is_labels,
+        spacing=sp,
+        what="image_measures",
         method=method,
         n_points=n_points,
     )
@@ -562,16 +594,16 @@ def section_measures(section, /, *, spacing=None, directions=4) -> Measures:
     pl_sv, pl_ss, se_sv, se_ss, n_points = _lattice_counts(img3, steps, sp3)
     sv_sv, sv_err = _combine(w, pl_sv, se_sv)
     sv_ss, ss_err = _combine(w, pl_ss, se_ss)
-    if not is_labels:
-        sv_ss = ss_err = math.nan
-    _warn_resolution(vv, sv_sv, sp2, "section_measures")
-    return Measures(
-        vv=vv,
-        sv_ss=float(sv_ss),
-        sv_sv=float(sv_sv),
-        vv_err=float(vv_err),
-        sv_ss_err=float(ss_err),
-        sv_sv_err=float(sv_err),
+    return _measures(
+        vv,
+        vv_err,
+        sv_sv,
+        sv_err,
+        sv_ss,
+        ss_err,
+        is_labels=is_labels,
+        spacing=sp2,
+        what="section_measures",
         method=f"section-{directions}",
         n_points=n_points,
     )
