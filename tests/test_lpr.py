@@ -15,9 +15,13 @@ import pytest
 import voxsinter as vs
 from voxsinter.contacts import find_contacts
 from voxsinter.sinter import lpr as L
+from voxsinter.sinter import _lpr_assembly as A
 from voxsinter.sinter._lpr_assembly import LPRSolveError, assemble, relative_velocity
 
 CENTER = np.array([0.6, 0.6, 0.6])  # RVE centre of the default box
+HAVE_PARDISO = A.pardiso_available()
+# every solver and direct backend installed here ("direct" is one of the two backends)
+SOLVERS = ["superlu", "cg", "amg"] + (["pardiso"] if HAVE_PARDISO else [])
 
 
 def lattice(k=4, h=0.12, radius=0.75, jitter=0.05, rng=0, origin=None):
@@ -192,7 +196,7 @@ def test_strain_v0_is_uniform_contraction():
     must find it to 1e-10 relative."""
     x, r = lattice(k=5)
     rate = 0.7
-    for solver in ("direct", "cg", "amg"):
+    for solver in SOLVERS:
         sol = solve(x, r, v0="strain", rate=rate, solver=solver)
         f = sol.fixed
         expect = -rate * (x - x[f])
@@ -230,7 +234,7 @@ def test_rotation_and_permutation_invariance(maker, rng):
 
 
 @pytest.mark.parametrize("maker", [lattice, sparse_pack])
-@pytest.mark.parametrize("solver", ["direct", "cg", "amg"])
+@pytest.mark.parametrize("solver", SOLVERS)
 def test_equilibrium_of_every_particle(maker, solver):
     x, r = maker()
     sol = solve(x, r, solver=solver)
@@ -250,17 +254,38 @@ def test_solvers_agree():
     unique and the three solvers (tol=1e-12) agree to 1e-8; with mechanisms the contact forces
     (unique, Phi is strictly convex in dv) agree to 1e-8 of the force scale."""
     x, r = lattice(k=5)
-    ref = solve(x, r, solver="direct", tol=1e-12)
-    for s in ("cg", "amg"):
+    ref = solve(x, r, solver="superlu", tol=1e-12)
+    for s in SOLVERS[1:]:
         sol = solve(x, r, solver=s, tol=1e-12)
-        assert sol.info.solver == s
+        assert sol.info.backend == s
         err = np.abs(sol.velocities - ref.velocities).max() / np.abs(ref.velocities).max()
         assert err < 1e-8, s
     x, r = sparse_pack()
-    ref = solve(x, r, solver="direct")
-    for s in ("cg", "amg"):
+    ref = solve(x, r, solver="superlu")
+    for s in SOLVERS[1:]:
         sol = solve(x, r, solver=s)
         assert np.abs(sol.forces - ref.forces).max() < 1e-8 * ref.force_scale, s
+
+
+def test_direct_picks_the_backend_by_size():
+    """"direct" is SuperLU for small systems and PARDISO (when installed) from 300 free
+    particles; both are reported as solver "direct" with their backend."""
+    small = solve(*lattice(k=4), solver="direct")  # 63 free particles
+    assert small.info.solver == "direct" and small.info.backend == "superlu"
+    big = solve(*lattice(k=7), solver="direct")  # 342 free particles
+    assert big.info.solver == "direct"
+    assert big.info.backend == ("pardiso" if HAVE_PARDISO else "superlu")
+    ref = solve(*lattice(k=7), solver="superlu")
+    err = np.abs(big.velocities - ref.velocities).max() / np.abs(ref.velocities).max()
+    assert err < 1e-8
+
+
+def test_pardiso_missing_is_a_clear_error(monkeypatch):
+    monkeypatch.setattr(A, "pardiso_available", lambda: False)
+    with pytest.raises(ValueError, match="pypardiso"):
+        L.lpr_velocities(vs.Compact(*lattice(k=2)), solver="pardiso")
+    # "direct" quietly uses SuperLU instead
+    assert solve(*lattice(k=7), solver="direct").info.backend == "superlu"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,7 +2,9 @@
 
 Private helpers of :mod:`voxsinter.sinter.lpr`. Everything is vectorised over contacts: one
 12 x 12 block per contact, stored as its four 6 x 6 particle blocks (ii, ij, ji = ij^T, jj) and
-written straight into a block-sparse (BSR, 6 x 6 blocks) matrix, without a Python loop per contact.
+written straight into a block-sparse (BSR, 6 x 6 blocks) matrix, without a Python loop per
+contact; and the solvers (:func:`solve`: PARDISO or SuperLU factorisations, block-Jacobi CG,
+AMG-preconditioned CG).
 
 Unknowns per particle k: u_k = (v_k, w_k) (linear and angular velocity). For a contact (i, j)
 with unit normal e = e_ij, radical-plane distances d_ij, d_ji, area weight A and the skew matrix
@@ -26,6 +28,8 @@ and b_c puts +A mu_n V0 e on v_i and -A mu_n V0 e on v_j (no moment: B^T e has n
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import time
 from dataclasses import dataclass
 
@@ -34,8 +38,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 __all__ = [
+    "Factor",
     "LPRSolveError",
     "SolveInfo",
+    "SolverCache",
     "assemble",
     "contact_forces",
     "rigid_modes",
@@ -69,15 +75,17 @@ class SolveInfo:
     solver : str
         "direct", "cg" or "amg" (the one actually used).
     residual : float
-        Relative residual ||K0 x - b|| / ||b|| of the unregularised system (0 if b = 0).
+        Relative residual ||K x - b|| / ||b|| (0 if b = 0).
     iterations : int
-        CG iterations summed over the proximal iterations (direct: number of back-solves).
+        CG iterations (direct: back-solves with the factor, refinement included).
     seconds : float
         Wall time of the solve, preconditioner set-up included.
     setup_seconds : float
         Part of ``seconds`` spent factorising / building the preconditioner (0 when reused).
     n_unknowns : int
         Size of the reduced system (6 per free particle).
+    backend : str
+        What solved it: "pardiso" or "superlu" (direct), "cg" or "amg".
     """
 
     solver: str
@@ -86,6 +94,7 @@ class SolveInfo:
     seconds: float
     setup_seconds: float
     n_unknowns: int
+    backend: str = ""
 
 
 def skew(e: np.ndarray) -> np.ndarray:
@@ -275,12 +284,91 @@ def block_jacobi(K: sp.bsr_matrix) -> sp.bsr_matrix:
     return sp.bsr_matrix((inv, np.arange(nb), np.arange(nb + 1)), shape=K.shape)
 
 
-class AMGCache:
-    """A pyamg hierarchy kept between steps while the matrix pattern stays the same."""
+def pardiso_available() -> bool:
+    """Whether MKL PARDISO (optional package ``pypardiso``, extra ``voxsinter[fast]``) is here."""
+    return importlib.util.find_spec("pypardiso") is not None
+
+
+class Factor:
+    """A direct factorisation of the symmetric positive definite K, with ``solve(r)``.
+
+    ``backend="pardiso"``: MKL PARDISO through pypardiso, a supernodal Cholesky of the upper
+    triangle with METIS ordering (measured 20-30x faster than SuperLU at 10,000 particles,
+    benchmarks/bench_lpr.py). ``backend="superlu"``: scipy's SuperLU with the MMD ordering of
+    A^T + A and symmetric mode (no extra dependency).
+    """
+
+    __slots__ = ("_A", "_lu", "_pardiso", "backend")
+
+    def __init__(self, K: sp.spmatrix, backend: str):
+        self.backend = backend
+        self._pardiso = None
+        self._lu = None
+        if backend == "pardiso":
+            import pypardiso
+
+            A = sp.triu(K.tocsr(), format="csr")
+            A.sort_indices()
+            s = pypardiso.PyPardisoSolver(mtype=2)  # real symmetric positive definite
+            # MKL defaults (METIS ordering, no scaling or matching for SPD) except iparm(37):
+            # K is made of dense 6 x 6 blocks and the variable-block (VBSR) kernels factor it
+            # 30% faster (0.65 s against 0.95 s at 10,000 particles)
+            for k, v in ((1, 1), (2, 2), (10, 8), (11, 0), (13, 0), (21, 1), (37, -80)):
+                s.set_iparm(k, v)
+            # pypardiso looks for libmkl_rt (0.5 s of find_library and glob) at every
+            # construction unless told where it is
+            os.environ.setdefault("PYPARDISO_MKL_RT", s.libmkl._name)
+            try:
+                s.factorize(A)
+            except pypardiso.pardiso_wrapper.PyPardisoError as exc:  # e.g. -4: zero pivot
+                s.free_memory(everything=True)
+                raise np.linalg.LinAlgError(f"PARDISO factorisation failed: {exc}") from exc
+            self._pardiso, self._A = s, A
+        elif backend == "superlu":
+            self._lu = spla.splu(
+                K.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        else:
+            raise ValueError(f"direct backend must be 'pardiso' or 'superlu'; got {backend!r}")
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        if self._pardiso is not None:
+            return self._pardiso.solve(self._A, np.asarray(r, dtype=np.float64))
+        return self._lu.solve(r)
+
+    def free(self) -> None:
+        """Release the factor (PARDISO keeps it in MKL's memory until told)."""
+        if self._pardiso is not None:
+            self._pardiso.free_memory(everything=True)
+            self._pardiso = None
+        self._lu = None
+
+    def __del__(self):
+        try:
+            self.free()
+        except Exception:  # interpreter shutdown: MKL may already be gone
+            pass
+
+
+class SolverCache:
+    """What one solve leaves for the next: the AMG hierarchy, kept between time steps.
+
+    It is reused as the preconditioner while the unknowns stay the same (``key``) and the
+    iterations stay below twice those of its first solve. (A factor of an earlier step's K is
+    no such help: along the near-mechanisms, whose stiffness is close to the tiny rotational
+    drag, the change of K between steps dominates, and CG preconditioned by the old factor
+    needed 20-40 iterations to gain 3 decades at 10,000 particles, more than a new factor.)
+    """
 
     __slots__ = ("iters0", "key", "ml")
 
     def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
         self.ml = None
         self.key = None
         self.iters0 = None
@@ -296,6 +384,34 @@ def _cg(K, b, x0, M, atol, maxiter):
     return x, count[0]
 
 
+def _residual(K, x, b, bnorm):
+    return float(np.linalg.norm(b - K @ x) / bnorm)
+
+
+# "direct" takes PARDISO from this many unknowns: below it SuperLU is as fast (and exact to
+# rounding along the mechanisms of small networks, where PARDISO's Cholesky leaves the
+# kappa * eps ~ 1e-8 the drag allows), and PARDISO's first call costs ~1.5 s of loading MKL
+_PARDISO_MIN_UNKNOWNS = 6 * 300
+
+
+def direct_backend(solver: str, n_unknowns: int = _PARDISO_MIN_UNKNOWNS) -> str:
+    """The factorisation behind a solver name: "pardiso" or "superlu".
+
+    "direct" means PARDISO when pypardiso is installed and the system has at least 1,800
+    unknowns (300 free particles), else SuperLU.
+    """
+    if solver == "direct":
+        if pardiso_available() and n_unknowns >= _PARDISO_MIN_UNKNOWNS:
+            return "pardiso"
+        return "superlu"
+    if solver == "pardiso" and not pardiso_available():
+        raise ValueError(
+            "solver='pardiso' needs the optional package pypardiso "
+            "(pip install 'voxsinter[fast]'); use solver='direct' or 'superlu'"
+        )
+    return solver
+
+
 def solve(
     K,
     b,
@@ -306,36 +422,38 @@ def solve(
     centers=None,
     cache=None,
     maxiter=None,
-    drag=None,
-    max_outer=200,
     length=None,
+    key=None,
+    max_outer=200,
 ):
-    """Solve K0 x = b, K0 = K - diag(drag), by proximal iterations on the regularised K.
+    """Solve the SPD system K x = b to a relative residual ``tol``.
 
     Parameters
     ----------
     K : (N, N) BSR matrix (6 x 6 blocks)
-        The regularised matrix K0 + diag(drag), symmetric positive definite.
+        Symmetric positive definite (the rotational drag is in).
     b : (N,) ndarray
-    solver : {"direct", "cg", "amg"}
-        "direct": SuperLU (``splu``) with the MMD_AT_PLUS_A ordering (symmetric pattern).
+    solver : {"direct", "pardiso", "superlu", "cg", "amg"}
+        "direct": PARDISO if installed (from 300 free particles, :func:`direct_backend`), else
+        SuperLU; "pardiso" or "superlu" to choose, each followed by iterative refinement.
         "cg": conjugate gradients with the block-Jacobi (6 x 6) preconditioner. "amg": CG
-        preconditioned by one V-cycle of pyamg smoothed aggregation on 6 x 6 blocks, with the 6
-        rigid-body modes of the particles as near-null space and ``coarse_solver="splu"``.
+        preconditioned by one V-cycle of pyamg smoothed aggregation on 6 x 6 blocks, with the
+        6 rigid-body modes of the particles as near-null space and ``coarse_solver="splu"``.
     tol : float
-        Required relative residual ||K0 x - b|| / ||b|| of the unregularised system.
+        Required relative residual ||K x - b|| / ||b||.
     x0 : (N,) ndarray, optional
         Start (warm start from the previous step).
     centers : (N / 6, 3) ndarray
         Particle centres (rigid-body modes for AMG).
+    cache : SolverCache, optional
+        Keeps the AMG hierarchy for the next solve.
     length : (N / 6,) ndarray, optional
         The unknown scaling used in :func:`assemble` (for the rigid-body modes).
-    cache : AMGCache, optional
-        Reuses the AMG hierarchy while ``cache.key`` matches (rebuilt if iterations double).
-    drag : (N,) ndarray, optional
-        The regularising diagonal (0 on linear velocities); None means K0 = K.
+    key : hashable, optional
+        Identifies the unknowns (which particles are free); a cached hierarchy is reused only
+        under the same key.
     max_outer : int
-        Most CG restarts.
+        Most CG restarts of the iterative solvers.
 
     Returns
     -------
@@ -346,102 +464,113 @@ def solve(
     ------
     LPRSolveError
         Residual above ``tol`` or a non-finite solution.
-
-    Notes
-    -----
-    With ``drag=None`` (what :mod:`voxsinter.sinter.lpr` uses) K0 = K: "direct" is an LU solve
-    with one step of iterative refinement, "cg" / "amg" are preconditioned CG warm-started from
-    ``x0`` and stopped at ||K x - b|| <= tol ||b|| / 4. With a ``drag`` the system K0 = K - drag
-    is solved by CG on K0 preconditioned by the regularised K (experimental: the preconditioner
-    amplifies rounding errors along null(K0), so it is not used by default).
     """
     N = K.shape[0]
     t0 = time.perf_counter()
     bnorm = float(np.linalg.norm(b))
+    backend = direct_backend(solver, N) if solver in ("direct", "pardiso", "superlu") else solver
+    name = "direct" if backend in ("pardiso", "superlu") else solver
     if N == 0 or bnorm == 0.0:
-        return np.zeros(N), SolveInfo(solver, 0.0, 0, time.perf_counter() - t0, 0.0, N)
+        return np.zeros(N), SolveInfo(name, 0.0, 0, time.perf_counter() - t0, 0.0, N, backend)
     if maxiter is None:
         maxiter = max(1000, min(N, 20000))
-    dvec = np.zeros(N) if drag is None else np.asarray(drag, dtype=np.float64)
     x = np.zeros(N) if x0 is None else np.array(x0, dtype=np.float64)
     if not np.all(np.isfinite(x)):
         x = np.zeros(N)
+    key = (N, key)
     setup = 0.0
     its = 0
     atol = 0.25 * tol * bnorm
     with np.errstate(all="ignore"):
         Kc = K.tocsr()
-        K0 = (Kc - sp.diags(dvec)).tocsr() if np.any(dvec) else Kc
-        if solver == "direct":
-            lu = spla.splu(
-                K.tocsc(),
-                permc_spec="MMD_AT_PLUS_A",
-                diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True},
-            )
-            Minv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=np.float64)
-            setup = time.perf_counter() - t0
-        elif solver == "cg":
-            Minv = block_jacobi(K)
-            setup = time.perf_counter() - t0
-        elif solver == "amg":
-            import pyamg
-
-            key = (N, K.indices.size)
-            ml = None
-            if cache is not None and cache.ml is not None and cache.key == key:
-                ml = cache.ml
-            if ml is None:
-                Bn = rigid_modes(np.asarray(centers, dtype=np.float64), length)
-                ml = pyamg.smoothed_aggregation_solver(
-                    K,
-                    B=Bn,
-                    symmetry="hermitian",
-                    coarse_solver="splu",
-                    max_coarse=600,
-                    strength=("symmetric", {"theta": 0.0}),
-                    smooth=("jacobi", {"omega": 4.0 / 3.0}),
-                )
-                setup = time.perf_counter() - t0
-                if cache is not None:
-                    cache.ml, cache.key, cache.iters0 = ml, key, None
-            Minv = ml.aspreconditioner(cycle="V")
+        if backend in ("pardiso", "superlu"):
+            x, its, setup, backend = _solve_direct(Kc, b, backend, tol, bnorm)
         else:
-            raise ValueError(f"solver must be 'direct', 'cg' or 'amg'; got {solver!r}")
-        outer = max_outer
-        if solver == "direct":
-            # exact solve of the regularised system (+ one refinement), then a few PCG steps on
-            # K0 with the LU as preconditioner remove the drag's small residual
-            x = lu.solve(b)
-            x = x + lu.solve(b - Kc @ x)
-            its = 2
-            if drag is None:
-                outer = 0
-            atol, maxiter, outer = 0.25 * 1e-3 * tol * bnorm, 50, 2
-        res = np.inf
-        for _ in range(outer):
-            r = b - K0 @ x
-            res = float(np.linalg.norm(r) / bnorm)
-            if not np.isfinite(res) or res <= (1e-3 * tol if solver == "direct" else tol):
-                break
-            y, k = _cg(K0, r, None, Minv, atol, maxiter)
-            its += k
-            x = x + y
-        r = b - K0 @ x
-        res = float(np.linalg.norm(r) / bnorm)
-    if solver == "amg" and cache is not None:
-        if cache.iters0 is None:
-            cache.iters0 = max(its, 1)
-        elif its > 2 * cache.iters0 + 5:
-            cache.ml = None  # stale hierarchy: rebuild on the next solve
+            if backend == "cg":
+                Minv = block_jacobi(K)
+                setup = time.perf_counter() - t0
+            elif backend == "amg":
+                Minv, setup = _amg_preconditioner(K, centers, length, cache, key, t0)
+            else:
+                raise ValueError(
+                    f"solver must be 'direct', 'pardiso', 'superlu', 'cg' or 'amg'; got {solver!r}"
+                )
+            for _ in range(max_outer):
+                r = b - Kc @ x
+                res = float(np.linalg.norm(r) / bnorm)
+                if not np.isfinite(res) or res <= tol:
+                    break
+                y, k = _cg(Kc, r, None, Minv, atol, maxiter)
+                its += k
+                x = x + y
+            if backend == "amg" and cache is not None:
+                if cache.iters0 is None:
+                    cache.iters0 = max(its, 1)
+                elif its > 2 * cache.iters0 + 5:
+                    cache.ml = None  # stale hierarchy: rebuild on the next solve
+        res = _residual(Kc, x, b, bnorm)
     elapsed = time.perf_counter() - t0
     if not np.isfinite(res) or not np.all(np.isfinite(x)):
-        raise LPRSolveError(f"LPR {solver} solve returned non-finite velocities", solver=solver)
+        raise LPRSolveError(f"LPR {name} solve returned non-finite velocities", solver=name)
     if res > tol:
         raise LPRSolveError(
-            f"LPR {solver} solve reached relative residual {res:.3g} > tol={tol:g} "
+            f"LPR {name} ({backend}) solve reached relative residual {res:.3g} > tol={tol:g} "
             f"after {its} iteration(s); try solver='direct', a larger tol or check the compact",
             residual=res,
-            solver=solver,
+            solver=name,
         )
-    return x, SolveInfo(solver, res, its, elapsed, setup, N)
+    return x, SolveInfo(name, res, its, elapsed, setup, N, backend)
+
+
+def _solve_direct(K, b, backend, tol, bnorm):
+    """Factor, solve and refine (one or two steps reach the rounding level).
+
+    Returns x, back-solves, the factorisation seconds and the backend used (SuperLU stands in
+    when PARDISO refuses the matrix, which it does only if K is not numerically definite).
+    """
+    t0 = time.perf_counter()
+    try:
+        fac = Factor(K, backend)
+    except np.linalg.LinAlgError:
+        if backend != "pardiso":
+            raise
+        fac = Factor(K, backend := "superlu")
+    setup = time.perf_counter() - t0
+    x = fac.solve(b)
+    # one refinement step always: without it a 4-step strain run left the uniform
+    # contraction by 1e-11 (the error along near-mechanisms, not seen in the residual)
+    x = x + fac.solve(b - K @ x)
+    its = 2
+    for _ in range(2):
+        r = b - K @ x
+        if float(np.linalg.norm(r)) <= 0.25e-3 * tol * bnorm:
+            break
+        x = x + fac.solve(r)
+        its += 1
+    fac.free()
+    return x, its, setup, backend
+
+
+def _amg_preconditioner(K, centers, length, cache, key, t0):
+    import pyamg
+
+    ml = None
+    if cache is not None and cache.ml is not None and cache.key == key:
+        ml = cache.ml
+    setup = 0.0
+    if ml is None:
+        Bn = rigid_modes(np.asarray(centers, dtype=np.float64), length)
+        ml = pyamg.smoothed_aggregation_solver(
+            K,
+            B=Bn,
+            symmetry="hermitian",
+            coarse_solver="splu",
+            max_coarse=600,
+            strength=("symmetric", {"theta": 0.0}),
+            smooth=("jacobi", {"omega": 4.0 / 3.0}),
+        )
+        setup = time.perf_counter() - t0
+        if cache is not None:
+            cache.clear()
+            cache.ml, cache.key = ml, key
+    return ml.aspreconditioner(cycle="V"), setup

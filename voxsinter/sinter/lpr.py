@@ -8,7 +8,8 @@ minimise the dissipation
     dv = v_j - v_i - (d_ji w_j + d_ij w_i) x e_ij,
 
 a sparse symmetric positive semi-definite system K u = b of size 6n, assembled from one 12 x 12
-block per contact (:mod:`voxsinter.sinter._lpr_assembly`) and solved by a direct sparse LU, by
+block per contact (:mod:`voxsinter.sinter._lpr_assembly`) and solved by a direct sparse
+factorisation (MKL PARDISO when the optional pypardiso is installed, else SuperLU), by
 block-Jacobi conjugate gradients or by CG preconditioned with smoothed-aggregation AMG. The compact
 is then moved explicitly, x_i += v_i dt.
 
@@ -63,11 +64,12 @@ from voxsinter.contacts import find_contacts
 from voxsinter.geometry import pair_geometry
 from voxsinter.measures import Measures
 from voxsinter.sinter._lpr_assembly import (
-    AMGCache,
     LPRSolveError,
     SolveInfo,
+    SolverCache,
     assemble,
     contact_forces,
+    direct_backend,
     solve,
 )
 
@@ -81,8 +83,11 @@ __all__ = [
     "sinter_lpr",
 ]
 
-# "auto" solver: direct up to this many free particles, AMG-preconditioned CG above
-_DIRECT_MAX = 20_000
+# "auto" solver: direct up to this many free particles, AMG-preconditioned CG above. PARDISO
+# factors 100,000 particles in about 45 s and 10 GB (benchmarks/bench_lpr.py); SuperLU is
+# 28x slower at 10,000.
+_DIRECT_MAX = {"pardiso": 150_000, "superlu": 20_000}
+_SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
 _V0_NAMES = ("constant", "size", "strain")
 
 
@@ -232,7 +237,9 @@ class _Problem:
         self.v0 = _check_v0(v0)
         self.rate = as_float(rate, "rate", min_value=0.0)
         self.weight = choice(weight, "weight", ("area", "none"))
-        self.solver = choice(solver, "solver", ("auto", "direct", "cg", "amg"))
+        self.solver = choice(solver, "solver", _SOLVERS)
+        if self.solver == "pardiso":
+            direct_backend("pardiso")  # a clear error now, not at the first step
         self.tol = as_float(tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False)
         self.spin_drag = as_float(
             spin_drag, "spin_drag", min_value=0.0, max_value=1.0, min_inclusive=False
@@ -288,7 +295,7 @@ class _Problem:
         nf = int(free.sum())
         solver = self.solver
         if solver == "auto":
-            solver = "direct" if nf <= _DIRECT_MAX else "amg"
+            solver = "direct" if nf <= _DIRECT_MAX[direct_backend("direct")] else "amg"
         xg = None
         if x0 is not None and nf:
             xs = np.array(x0, dtype=np.float64)
@@ -303,8 +310,8 @@ class _Problem:
             x0=xg,
             centers=centers[free],
             cache=cache,
-            drag=None,
             length=radii[free],
+            key=hash(free.tobytes()),
         )
         u = np.zeros((n, 6))
         u[free] = x.reshape(nf, 6)
@@ -372,9 +379,12 @@ def lpr_velocities(
         Scale of V0 (sets the unit of time).
     weight : {"area", "none"}
         Weight contacts by their area A_ij = pi a_ij^2, or by 1.
-    solver : {"auto", "direct", "cg", "amg"}
-        "auto": direct up to 20,000 free particles, AMG-preconditioned CG above
-        (measured: SuperLU beats both CG variants at 1,000 and 10,000 particles).
+    solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
+        "direct": the fastest direct solver installed, MKL PARDISO (optional package pypardiso,
+        ``pip install 'voxsinter[fast]'``) or else scipy's SuperLU; "pardiso" / "superlu" to
+        choose. "cg": block-Jacobi CG; "amg": CG preconditioned by smoothed-aggregation AMG.
+        "auto": direct up to 150,000 free particles with PARDISO (20,000 with SuperLU), AMG
+        above (measured: the direct solvers beat both CG variants at 1,000 and 10,000).
     tol : float
         Required relative residual ||K u - b|| / ||b||.
     spin_drag : float
@@ -573,7 +583,7 @@ class LPRRun:
         self.error = None
         self.velocities = None
         self.measure_method = _measure_method(settings.measure)
-        self._cache = AMGCache()
+        self._cache = SolverCache()
         self._pairs = None
         self._ref = None  # centres / radii at the last contact rebuild
         self._time = 0.0
@@ -667,7 +677,6 @@ class LPRRun:
             self._pairs = (c.i, c.j)
             self._ref = (x.copy(), r.copy())
             rebuilt = True
-            self._cache.ml = None
         i, j = self._pairs
         tc = time.perf_counter() - t0
         try:
@@ -770,7 +779,8 @@ class LPRRun:
 
     def set_solver(self, solver: str, *, tol=None) -> None:
         """Change the solver (and tolerance) for the following steps."""
-        self._prob.solver = choice(solver, "solver", ("auto", "direct", "cg", "amg"))
+        self._prob.solver = choice(solver, "solver", _SOLVERS)
+        self._cache.clear()
         if tol is not None:
             self._prob.tol = as_float(
                 tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False
@@ -830,8 +840,11 @@ def sinter_lpr(
     conserve_volume : bool
         After each move, grow every radius so that its own volume (ball minus caps beyond its
         radical planes, :func:`own_volumes`) stays at its green value.
-    solver : {"auto", "direct", "cg", "amg"}
-        Linear solver (direct up to 20,000 free particles in "auto", then AMG-preconditioned CG).
+    solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
+        Linear solver (see :func:`lpr_velocities`). A direct solver factors K once and, on the
+        following steps, uses that factor as the preconditioner of CG warm-started from the
+        previous velocities; it refactors only when that takes more than 12 iterations (or the
+        set of free particles changes), so most steps cost a few back-solves.
     tol : float
         Required relative residual of every solve.
     spin_drag : float
