@@ -204,7 +204,11 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "mu_t": (0.01, _float(0, None, True), "LPR tangential viscosity"),
         "v0": ("size", _choice("size", "constant", "strain"), "LPR free sintering velocity"),
         "max_steps": (100000, _int(1), "LPR time-step limit"),
-        "solver": ("auto", _choice("auto", "direct", "cg", "amg"), "LPR linear solver"),
+        "solver": (
+            "auto",
+            _choice("auto", "direct", "pardiso", "superlu", "cg", "amg"),
+            "LPR linear solver",
+        ),
         "max_move": (0.01, _float(0, 0.5, True), "LPR: largest move per step, fraction of radius"),
     },
     "measures": {
