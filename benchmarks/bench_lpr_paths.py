@@ -1,0 +1,254 @@
+"""LPR against isotropic sintering: Sbar_SS vs V_V^S paths, green to 0.95 (issue 6).
+
+    python benchmarks/bench_lpr_paths.py [--quick]
+
+The reference study could not ask whether rearrangement changes how agglomerated compacts
+densify (800 particles at most). Here, on one green compact of about 5,000 spheres (``vs.pack``,
+CV 0.24, 0.5% overlap, box 1.4 so that the RVE [0.2, 1.2]^3 stays inside the compact while it
+shrinks) and on the same compact with agglomerate voids (``vs.agglomerate``, 25 voids of radius
+0.08, about 10% of the particles removed):
+
+* four LPR runs from green to V_V^S = 0.95 (mu_n = 0.1, mu_t = 0.01 and 0.1, v0 = "size",
+  max_move = 0.05, exact sphere measures of the fixed RVE at every step), each timed
+  (target: under 10 minutes each);
+* the isotropic (radius growth) paths of the same two compacts, and of two more seeds of each,
+  whose spread at equal V_V^S is the realisation error bar of a path (exact measures have no
+  sampling error);
+* the departure of every LPR path from the isotropic one of its compact, at V_V^S 0.70..0.95:
+  mean and largest Sbar_SS(LPR) - Sbar_SS(iso), against that error bar;
+* a step-size check on a 1,500-sphere compact: the path at max_move 0.05 against max_move 0.025
+  (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
+  converged in dt.
+
+Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
+lpr_paths.png (the six paths in one figure). ``--quick``: 1,200 spheres, paths to 0.85, files
+with a ``_quick`` suffix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+if str(HERE.parent) not in sys.path:
+    sys.path.insert(0, str(HERE.parent))
+
+from benchmarks._common import RESULTS, tiny, write_csv  # noqa: E402
+
+TARGET_SECONDS = 600.0
+MU_N = 0.1
+MU_TS = (0.01, 0.1)
+MAX_MOVE = 0.05
+
+
+def _pack(n_wanted, seed):
+    """About ``n_wanted`` spheres placed in the 1.4 box (one pilot run sets the request)."""
+    import voxsinter as vs
+
+    c = vs.pack(n_wanted, box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
+    if abs(c.n - n_wanted) > 0.01 * n_wanted:
+        c = vs.pack(round(n_wanted**2 / c.n), box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
+    return c
+
+
+def _agglomerated(c, seed):
+    import voxsinter as vs
+
+    return vs.agglomerate(c, n_voids=25, void_radius=0.08, rng=100 + seed)
+
+
+def _iso_path(c, until):
+    """(vv, Sbar_SS) of the isotropic radius-growth path (exact measures), green first."""
+    import voxsinter as vs
+    from voxsinter.exact import exact_measures
+
+    g = exact_measures(c)
+    cu = vs.densification_curve(c, vv=np.linspace(g.vv, until, 12)[1:], sphere_method="exact")
+    vv = np.r_[g.vv, cu.column("spheres_vv")]
+    sss = np.r_[g.sss, cu.column("spheres_sss")]
+    return vv, sss
+
+
+def _lpr_path(c, mu_t, until, max_move):
+    """(vv, Sbar_SS, seconds, steps, status, solve seconds) of one LPR run."""
+    import voxsinter as vs
+
+    t0 = time.perf_counter()
+    run = vs.sinter_lpr(
+        c, mu_n=MU_N, mu_t=mu_t, until_vv=until, max_move=max_move, measure="exact", rng=0
+    )
+    sec = time.perf_counter() - t0
+    vv = np.array([s.vv for s in run.states])
+    sss = np.array([s.measures.sss for s in run.states])
+    solve = sum(s.solve.seconds for s in run.states if s.solve is not None)
+    return vv, sss, sec, run.last.step, run.status, solve
+
+
+def _at(vv, y, grid):
+    """y interpolated at grid values of V_V^S (vv made non-decreasing first)."""
+    return np.interp(grid, np.maximum.accumulate(vv), y)
+
+
+def main(quick: bool = False) -> list[dict]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sfx = "_quick" if quick else ""
+    n = 150 if tiny() else (1200 if quick else 5000)
+    until = 0.7 if tiny() else (0.85 if quick else 0.95)
+    grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
+    seeds = (1, 2) if quick or tiny() else (1, 2, 3)
+    rows: list[dict] = []
+    curves: list[dict] = []
+
+    def keep(label, vv, sss):
+        curves.extend({"path": label, "vv": float(a), "sss": float(b)} for a, b in zip(vv, sss))
+
+    green = {}
+    for seed in seeds:
+        c = _pack(n, seed)
+        green[("plain", seed)] = c
+        green[("agglomerated", seed)] = _agglomerated(c, seed)
+    for kind in ("plain", "agglomerated"):
+        c = green[(kind, seeds[0])]
+        rows.append(dict(name=f"{kind}: spheres", value=c.n, unit="spheres"))
+
+    # ---- isotropic paths, and their realisation spread --------------------------------------
+    iso = {}
+    sigma = {}
+    for kind in ("plain", "agglomerated"):
+        at = []
+        for seed in seeds:
+            vv, sss = _iso_path(green[(kind, seed)], until)
+            if seed == seeds[0]:
+                iso[kind] = (vv, sss)
+                keep(f"isotropic, {kind}", vv, sss)
+            at.append(_at(vv, sss, grid))
+        sigma[kind] = np.std(np.array(at), axis=0, ddof=1)
+        rows.append(
+            dict(
+                name=f"isotropic {kind}: seed-to-seed std of Sbar_SS ({len(seeds)} seeds)",
+                value=float(sigma[kind].max()),
+                unit="",
+            )
+        )
+    rows.append(
+        dict(
+            name="isotropic: Sbar_SS(agglomerated) - Sbar_SS(plain), mean over the grid",
+            value=float(np.mean(_at(*iso["agglomerated"], grid) - _at(*iso["plain"], grid))),
+            unit="",
+        )
+    )
+
+    # ---- the four LPR runs ------------------------------------------------------------------
+    for kind in ("plain", "agglomerated"):
+        for mu_t in MU_TS:
+            c = green[(kind, seeds[0])]
+            vv, sss, sec, steps, status, solve = _lpr_path(c, mu_t, until, MAX_MOVE)
+            label = f"LPR {kind}, mu_t={mu_t:g}"
+            keep(label, vv, sss)
+            rows.append(
+                dict(
+                    name=f"{label}: green to {until:g} ({c.n} spheres, {steps} steps, {status})",
+                    value=sec,
+                    unit="s",
+                    target=f"< {TARGET_SECONDS:g} s" if not quick else "",
+                    passed=bool(sec < TARGET_SECONDS and status == "until_vv") if not quick else "",
+                )
+            )
+            rows.append(dict(name=f"{label}: of which velocity solves", value=solve, unit="s"))
+            d = _at(vv, sss, grid) - _at(*iso[kind], grid)
+            rows.append(
+                dict(
+                    name=f"{label}: Sbar_SS(LPR) - Sbar_SS(iso), mean over V_V^S "
+                    f"{grid[0]:g}..{grid[-1]:g}",
+                    value=float(d.mean()),
+                    unit="",
+                )
+            )
+            k = int(np.argmax(np.abs(d)))
+            rows.append(
+                dict(
+                    name=f"{label}: largest |difference| (at V_V^S {grid[k]:g}), "
+                    "in seed-to-seed std",
+                    value=float(abs(d[k]) / max(sigma[kind][k], 1e-12)),
+                    unit="sigma",
+                )
+            )
+
+    # ---- step-size check --------------------------------------------------------------------
+    small = _pack(150 if tiny() else 1500, 4)
+    a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
+    b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
+    lo = max(a[0][0], b[0][0])
+    fine = np.linspace(lo, min(a[0][-1], b[0][-1]), 20)
+    dd = np.abs(_at(a[0], a[1], fine) - _at(b[0], b[1], fine)).max()
+    rows.append(
+        dict(
+            name=f"dt check ({small.n} spheres): max |Sbar_SS(max_move {MAX_MOVE:g}) - "
+            f"Sbar_SS({MAX_MOVE / 2:g})|",
+            value=float(dd),
+            unit="",
+        )
+    )
+
+    write_csv(f"lpr_paths_curves{sfx}", curves)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    styles = {
+        "isotropic, plain": ("k", "-"),
+        "isotropic, agglomerated": ("k", "--"),
+        f"LPR plain, mu_t={MU_TS[0]:g}": ("tab:blue", "-"),
+        f"LPR plain, mu_t={MU_TS[1]:g}": ("tab:cyan", "-"),
+        f"LPR agglomerated, mu_t={MU_TS[0]:g}": ("tab:red", "--"),
+        f"LPR agglomerated, mu_t={MU_TS[1]:g}": ("tab:orange", "--"),
+    }
+    for label, (col, ls) in styles.items():
+        pts = [(r["vv"], r["sss"]) for r in curves if r["path"] == label]
+        if pts:
+            x, y = np.array(pts).T
+            ax.plot(x, y, color=col, ls=ls, lw=2 if label.startswith("iso") else 1.4, label=label)
+    for kind in ("plain", "agglomerated"):
+        base = _at(*iso[kind], grid)
+        ax.errorbar(grid, base, yerr=2 * sigma[kind], fmt="none", ecolor="0.4", capsize=3)
+    ax.set_xlabel("V_V^S (RVE)")
+    ax.set_ylabel("Sbar_SS = S_V^SS / (S_V^SS + S_V^SV)")
+    ax.set_title(
+        f"LPR vs isotropic sintering, {green[('plain', seeds[0])].n} spheres, mu_n = {MU_N:g}"
+        "\n(error bars: 2 x seed-to-seed std of the isotropic path)",
+        fontsize=10,
+    )
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(RESULTS / f"lpr_paths{sfx}.png", dpi=130)
+    plt.close(fig)
+
+    write_csv(f"lpr_paths{sfx}", rows)
+    _print(rows)
+    return rows
+
+
+def _print(rows):
+    w = max(len(r["name"]) for r in rows)
+    for r in rows:
+        v = r["value"]
+        v = f"{v:.5g}" if isinstance(v, float) else str(v)
+        tgt = (
+            f"  target {r['target']}: {'pass' if r['passed'] else 'FAIL'}"
+            if r.get("target")
+            else ""
+        )
+        print(f"{r['name']:<{w}}  {v:>12} {r['unit']}{tgt}", flush=True)
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1,200 spheres, paths to 0.85")
+    main(quick=ap.parse_args().quick)
