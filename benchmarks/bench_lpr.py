@@ -2,11 +2,14 @@
 
 For n = 1,000, 10,000 and 100,000 particles (quick mode: 1,000 and 10,000) it times one LPR
 step split into its parts: the Verlet contact search (``find_contacts`` with the default skin),
-the geometry + clustering + sparse assembly, and the velocity solve with each solver ("direct"
-SuperLU, "cg" block-Jacobi CG, "amg" pyamg-preconditioned CG), each warmed up first (numba /
-pyamg imports and the first factorisation are not counted) and the median of the repeats kept.
+the geometry + clustering + sparse assembly, and the velocity solve with each solver
+("pardiso": MKL PARDISO Cholesky when pypardiso is installed, "superlu": scipy's SuperLU, "cg"
+block-Jacobi CG, "amg" pyamg-preconditioned CG), each warmed up first (numba / pyamg / MKL
+loading and the first factorisation are not counted) and the median of the repeats kept (one
+run at 100,000). The process's peak resident memory is recorded after each solver and size.
 The reference approach (a dense LU of the full 6n x 6n K, scipy.linalg.lu_factor + lu_solve) is
-timed on the same systems at n = 800 and 1,600 (and 3,200 in full mode).
+timed on the same systems at n = 800 and 1,600 (and 3,200 in full mode), against our "direct"
+solver (PARDISO from 300 particles when installed).
 
 Compacts come from ``vs.pack`` (sequential deposition; it places a little fewer than asked) when
 voxsinter.packing exists, else (and for the dense-LU comparison) a random stand-in: a
@@ -15,8 +18,8 @@ particle). Each row says which.
 
 Targets (issue 6): 10,000 particles under 1 s per step, 100,000 under 15 s per step, >= 20x faster
 than dense LU at 800 particles, memory linear in n (bytes of K per particle roughly constant).
-Solves slower than a budget are skipped (a row with passed=False and a note says so). The
-machine is shared: timings are inflated by the load of other jobs.
+Sizes above a solver's budget (``BUDGET``) are skipped, with a row that says so. Timings are
+from a 2-core machine; MKL uses both cores.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # 2 shared cores: BLAS threads only thrash
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", str(os.cpu_count()))  # PARDISO: what a user gets
 
 import numpy as np
 
@@ -39,7 +43,22 @@ if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script
 
 from benchmarks._common import RESULTS
 
-BUDGET = {"direct": 20_000, "cg": 120_000, "amg": 120_000}  # max particles tried per solver
+# max particles tried per solver: SuperLU took 15 s at 10,000; block-Jacobi CG and AMG need
+# 700-4,000 iterations on these near-mechanism networks (48 s for AMG at 10,000), so 100,000
+# would take most of an hour each and is not tried
+BUDGET = {"pardiso": 120_000, "superlu": 20_000, "cg": 20_000, "amg": 20_000}
+
+
+def solvers():
+    from voxsinter.sinter._lpr_assembly import pardiso_available
+
+    return (["pardiso"] if pardiso_available() else []) + ["superlu", "cg", "amg"]
+
+
+def peak_rss_gb():
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
 
 
 def standin(n, rng=0):
@@ -143,14 +162,14 @@ def main(quick: bool = False) -> list[dict]:
         )
 
     # warm-up: imports, numba caches, pyamg
-    c0, _ = compact_for(300, allow_pack=False)
-    for s in ("direct", "cg", "amg"):
+    c0, _ = compact_for(400, allow_pack=False)
+    for s in solvers():
         time_step(c0, s, 1)
 
     best = {}
     for n in sizes:
         comp, source = compact_for(n)
-        for solver in ("direct", "cg", "amg"):
+        for solver in solvers():
             if comp.n > BUDGET[solver] or (quick and solver == "cg" and comp.n > 5000):
                 add(
                     f"lpr_step_{solver}_n{n}",
@@ -161,7 +180,7 @@ def main(quick: bool = False) -> list[dict]:
                     solver=solver,
                 )
                 continue
-            tc, ta, ts, sol = time_step(comp, solver, repeats)
+            tc, ta, ts, sol = time_step(comp, solver, 1 if n >= 100_000 else repeats)
             total = tc + ta + ts
             target, passed = "", ""
             if n == 10_000:
@@ -180,6 +199,7 @@ def main(quick: bool = False) -> list[dict]:
             add(f"lpr_assembly_{solver}_n{n}", ta, "s", **common)
             add(f"lpr_solve_{solver}_n{n}", ts, "s", **common)
             add(f"lpr_step_{solver}_n{n}", total, "s", target=target, passed=passed, **common)
+            add(f"peak_rss_after_{solver}_n{n}", peak_rss_gb(), "GB", n=comp.n, solver=solver)
             best[(n, solver)] = total
         # memory of K: 36 doubles + 1 index per block, blocks = free particles + 2 * contacts
         from voxsinter.contacts import find_contacts
@@ -199,7 +219,7 @@ def main(quick: bool = False) -> list[dict]:
     for n in dense_sizes:
         comp, source = compact_for(n, allow_pack=False)
         td, nbytes = dense_lu_seconds(comp)
-        tc, ta, ts, _ = time_step(comp, "direct", max(repeats, 3))
+        tc, ta, ts, sol = time_step(comp, "direct", max(repeats, 3))
         td += tc + ta  # the reference needs the same contacts and assembly
         add(
             f"dense_lu_n{n}",
@@ -210,7 +230,14 @@ def main(quick: bool = False) -> list[dict]:
             note=f"contacts + assembly + dense LU of {nbytes / 1e9:.2f} GB",
         )
         sparse = tc + ta + ts
-        add(f"lpr_step_direct_n{n}", sparse, "s", n=comp.n, source=source)
+        add(
+            f"lpr_step_direct_n{n}",
+            sparse,
+            "s",
+            n=comp.n,
+            source=source,
+            solver=f"direct ({sol.info.backend})",
+        )
         if n == 800:
             add(
                 "speedup_vs_dense_lu_n800",
@@ -247,7 +274,7 @@ def _figure(rows, quick):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for solver, mk in (("direct", "o"), ("cg", "s"), ("amg", "^")):
+    for solver, mk in (("pardiso", "o"), ("superlu", "D"), ("cg", "s"), ("amg", "^")):
         pts = sorted(
             (r["n"], r["value"])
             for r in rows
