@@ -48,15 +48,21 @@ box contains the RVE.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import importlib.util
+import json
 import time
 import warnings
+import zipfile
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from voxsinter._atomic import atomic_path
 from voxsinter._progress import progress_bar
 from voxsinter._validate import as_float, as_int, as_rng, choice
 from voxsinter.compact import Compact
@@ -88,6 +94,10 @@ __all__ = [
 # 28x slower at 10,000.
 _DIRECT_MAX = {"pardiso": 150_000, "superlu": 20_000}
 _SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
+CHECKPOINT_FORMAT = "voxsinter.lpr_checkpoint"
+CHECKPOINT_VERSION = 1
+# settings a resumed run may change (limits and display); every other one must match
+_MUTABLE_SETTINGS = ("until_vv", "max_steps", "progress", "record_every")
 _V0_NAMES = ("constant", "size", "strain")
 
 
@@ -245,6 +255,22 @@ class _Problem:
             spin_drag, "spin_drag", min_value=0.0, max_value=1.0, min_inclusive=False
         )
         self.center = center
+
+    def describe(self) -> dict:
+        """The parameters as JSON-able values (what a checkpoint must match)."""
+        if callable(self.v0):
+            raise ValueError("an LPR run with a callable v0 cannot be checkpointed")
+        return {
+            "mu_n": self.mu_n,
+            "mu_t": self.mu_t,
+            "v0": self.v0,
+            "rate": self.rate,
+            "weight": self.weight,
+            "solver": self.solver,
+            "tol": self.tol,
+            "spin_drag": self.spin_drag,
+            "center": [float(v) for v in self.center],
+        }
 
     def velocities(self, centers, radii, i, j, *, x0=None, cache=None) -> LPRVelocities:
         t0 = time.perf_counter()
@@ -575,7 +601,16 @@ class LPRRun:
         How V_V^S is measured ("exact", "qmc" or "qmc-vv" when voxsinter.spheres is absent).
     """
 
-    def __init__(self, compact: Compact, problem: _Problem, settings: _Settings, rng):
+    def __init__(
+        self,
+        compact: Compact,
+        problem: _Problem,
+        settings: _Settings,
+        rng,
+        *,
+        checkpoint=None,
+        checkpoint_every=300.0,
+    ):
         self._prob = problem
         self._set = settings
         self._rng = rng
@@ -591,6 +626,7 @@ class LPRRun:
         self._warned = False
         n = compact.n
         self._n = n
+        self._green_digest = _digest(compact)
         c = find_contacts(compact.centers, compact.radii)
         self._target = own_volumes(compact.radii, c.i, c.j, c.dist) if n else np.zeros(0)
         r2 = np.sum((compact.centers - problem.center) ** 2, axis=1)
@@ -601,6 +637,15 @@ class LPRRun:
         self._check_boundary = self._margin0 > 0
         self._current = self._record_state(compact, 0.0, None, 0, 0.0, 0.0, False)
         self.states = [self._current]
+        self.history = [_history_row(self._current)]
+        self._set_checkpoint(checkpoint, checkpoint_every)
+
+    def _set_checkpoint(self, path, every):
+        self._checkpoint = None if path is None else Path(path)
+        self._checkpoint_every = as_float(every, "checkpoint_every", min_value=0.0)
+        self._last_save = time.monotonic()
+        if self._checkpoint is not None:
+            self._prob.describe()  # a callable v0 is refused before the first step
 
     # -- helpers ---------------------------------------------------------------------------
     def _rms(self, centers):
@@ -728,7 +773,140 @@ class LPRRun:
                 )
         if not keep and (self.status != "running" or self._done()):
             self.states.append(state)
+        if self.states[-1] is state:
+            self.history.append(_history_row(state))
+        if self._checkpoint is not None:
+            ending = self.status != "running" or self._limit_reached()
+            if ending or time.monotonic() - self._last_save >= self._checkpoint_every:
+                self.save_checkpoint(self._checkpoint)
         return state
+
+    def _limit_reached(self) -> bool:
+        return self._current.vv >= self._set.until_vv or self._step >= self._set.max_steps
+
+    # -- checkpoints -----------------------------------------------------------------------
+    def save_checkpoint(self, path) -> Path:
+        """Write everything needed to continue this run to an ``.npz`` file (atomically).
+
+        :func:`sinter_lpr` with ``checkpoint=path, resume=True`` continues from it and reaches
+        the same states, bit for bit, as a run that was never stopped.
+        """
+        path = Path(path)
+        cur = self._current
+        comp = cur.compact
+        meta = {
+            "problem": self._prob.describe(),
+            "settings": {k: v for k, v in dataclasses.asdict(self._set).items() if k != "extra"},
+            "measure_method": self.measure_method,
+            "green_digest": self._green_digest,
+            "step": self._step,
+            "time": self._time,
+            "status": self.status,
+            "warned": self._warned,
+            "fixed": self._fixed,
+            "L0": self._L0,
+            "rmean": self._rmean,
+            "margin0": self._margin0,
+            "check_boundary": bool(self._check_boundary),
+            "rng": self._rng.bit_generator.state,
+            "current": {
+                "dt": cur.dt,
+                "vv": cur.vv,
+                "shrinkage": cur.shrinkage,
+                "measures": dataclasses.asdict(cur.measures),
+                "solve": None if cur.solve is None else dataclasses.asdict(cur.solve),
+                "n_contacts": cur.n_contacts,
+                "contacts_seconds": cur.contacts_seconds,
+                "assembly_seconds": cur.assembly_seconds,
+                "rebuilt": cur.rebuilt,
+            },
+            "compact_info": comp.info,
+            "history": self.history,
+        }
+        empty = np.zeros(0)
+        arrays = {
+            "centers": comp.centers,
+            "radii": comp.radii,
+            "box": comp.box,
+            "rve": comp.rve,
+            "target": self._target,
+            "velocities": empty if self.velocities is None else self.velocities,
+            "pairs_i": empty if self._pairs is None else self._pairs[0],
+            "pairs_j": empty if self._pairs is None else self._pairs[1],
+            "ref_centers": empty if self._ref is None else self._ref[0],
+            "ref_radii": empty if self._ref is None else self._ref[1],
+        }
+        text = json.dumps(meta, default=_json_default, allow_nan=True)
+        with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
+            np.savez(
+                fh,
+                format=CHECKPOINT_FORMAT,
+                format_version=np.int64(CHECKPOINT_VERSION),
+                meta=np.str_(text),
+                has_velocities=np.bool_(self.velocities is not None),
+                has_pairs=np.bool_(self._pairs is not None),
+                **arrays,
+            )
+        self._last_save = time.monotonic()
+        return path
+
+    @classmethod
+    def _from_checkpoint(cls, path, green, problem, settings, rng, every):
+        meta, arr = _read_checkpoint(path)
+        if meta["green_digest"] != _digest(green):
+            raise ValueError(f"checkpoint {path} was written by a run of another green compact")
+        if meta["problem"] != json.loads(json.dumps(problem.describe())):
+            raise ValueError(
+                f"checkpoint {path} was written with other LPR parameters: "
+                f"{meta['problem']} (this call: {problem.describe()})"
+            )
+        mine = {k: v for k, v in dataclasses.asdict(settings).items() if k != "extra"}
+        for k, v in meta["settings"].items():
+            if k not in _MUTABLE_SETTINGS and mine.get(k) != v:
+                raise ValueError(
+                    f"checkpoint {path} was written with {k}={v!r}; this call has {mine.get(k)!r}"
+                )
+        run = cls.__new__(cls)
+        run._prob, run._set = problem, settings
+        run._rng = rng
+        rng.bit_generator.state = meta["rng"]
+        run.status = "running"
+        run.error = None
+        run.measure_method = meta["measure_method"]
+        run._cache = SolverCache()
+        run.velocities = arr["velocities"] if arr["has_velocities"] else None
+        run._pairs = (arr["pairs_i"], arr["pairs_j"]) if arr["has_pairs"] else None
+        run._ref = (arr["ref_centers"], arr["ref_radii"]) if arr["has_pairs"] else None
+        run._time, run._step, run._warned = meta["time"], meta["step"], meta["warned"]
+        run._n = len(arr["radii"])
+        run._green_digest = meta["green_digest"]
+        run._target = arr["target"]
+        run._fixed, run._L0, run._rmean = meta["fixed"], meta["L0"], meta["rmean"]
+        run._margin0, run._check_boundary = meta["margin0"], meta["check_boundary"]
+        cur = meta["current"]
+        comp = Compact(
+            arr["centers"], arr["radii"], box=arr["box"], rve=arr["rve"], info=meta["compact_info"]
+        )
+        run._current = LPRState(
+            compact=comp,
+            step=run._step,
+            time=run._time,
+            dt=cur["dt"],
+            vv=cur["vv"],
+            measures=Measures(**cur["measures"]),
+            shrinkage=cur["shrinkage"],
+            solve=None if cur["solve"] is None else SolveInfo(**cur["solve"]),
+            n_contacts=cur["n_contacts"],
+            contacts_seconds=cur["contacts_seconds"],
+            assembly_seconds=cur["assembly_seconds"],
+            rebuilt=cur["rebuilt"],
+        )
+        run.states = [run._current]
+        run.history = meta["history"]
+        if meta["status"] == "boundary":
+            run.status = "boundary"
+        run._set_checkpoint(path, every)
+        return run
 
     def _needs_rebuild(self, x, r) -> bool:
         x0, r0 = self._ref
@@ -787,6 +965,61 @@ class LPRRun:
             )
 
 
+def _digest(compact: Compact) -> str:
+    h = hashlib.sha256()
+    for a in (compact.centers, compact.radii, compact.rve):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def _history_row(state: LPRState) -> dict:
+    m = state.measures
+    return {
+        "step": state.step,
+        "time": state.time,
+        "vv": state.vv,
+        "sss": float(m.sss) if np.isfinite(m.sv_ss) else None,
+        "shrinkage": state.shrinkage,
+    }
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"value of type {type(obj).__name__} is not JSON-serialisable")
+
+
+def _read_checkpoint(path):
+    """(meta, arrays) of an LPR checkpoint; refuses other, newer or corrupt files."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = np.load(fh, allow_pickle=False)
+            if not hasattr(data, "files"):
+                raise ValueError(f"{path} is not a voxsinter LPR checkpoint (not an .npz)")
+            with data:
+                fmt = str(data["format"]) if "format" in data.files else None
+                if fmt != CHECKPOINT_FORMAT:
+                    raise ValueError(f"{path} is not a voxsinter LPR checkpoint (format {fmt!r})")
+                version = int(data["format_version"])
+                if version > CHECKPOINT_VERSION:
+                    raise ValueError(
+                        f"{path} has LPR checkpoint format version {version}; this voxsinter "
+                        f"reads up to version {CHECKPOINT_VERSION}: upgrade voxsinter"
+                    )
+                meta = json.loads(str(data["meta"]))
+                arrays = {k: data[k] for k in data.files if k not in ("format", "meta")}
+    except (zipfile.BadZipFile, OSError, EOFError, KeyError, json.JSONDecodeError) as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        raise ValueError(f"{path} is not a readable voxsinter LPR checkpoint: {exc}") from None
+    for k in ("pairs_i", "pairs_j"):
+        arrays[k] = arrays[k].astype(np.int64)
+    return meta, arrays
+
+
 def sinter_lpr(
     compact: Compact,
     *,
@@ -810,6 +1043,9 @@ def sinter_lpr(
     lazy=False,
     rng=None,
     progress=False,
+    checkpoint=None,
+    checkpoint_every=300.0,
+    resume=False,
 ) -> LPRRun:
     """Sinter a compact by Local Particle Rearrangement (viscous contacts, explicit steps).
 
@@ -862,6 +1098,18 @@ def sinter_lpr(
         Randomness of the measures (the mechanics is deterministic).
     progress : bool
         Show a progress bar.
+    checkpoint : path, optional
+        Write the run's whole state to this ``.npz`` file (atomically) every
+        ``checkpoint_every`` seconds of wall time and when the run stops.
+    checkpoint_every : float
+        Seconds between checkpoints (0: after every step).
+    resume : bool
+        Continue from ``checkpoint`` if that file exists (else start from green). The compact and
+        every parameter but ``until_vv``, ``max_steps``, ``record_every`` and ``progress`` must
+        be those of the run that wrote it (ValueError otherwise); the states reached are then
+        bit-identical to those of a run never stopped. A resumed run's ``states`` start at the
+        checkpoint; ``run.history`` lists (step, time, vv, sss, shrinkage) of every recorded
+        state since green.
 
     Returns
     -------
@@ -918,7 +1166,21 @@ def sinter_lpr(
         record_every=as_int(record_every, "record_every", min_value=1),
         progress=bool(progress),
     )
-    run = LPRRun(compact, prob, settings, as_rng(rng))
+    if resume and checkpoint is None:
+        raise ValueError("resume=True needs a checkpoint path")
+    if resume and Path(checkpoint).exists():
+        run = LPRRun._from_checkpoint(
+            checkpoint, compact, prob, settings, as_rng(rng), checkpoint_every
+        )
+    else:
+        run = LPRRun(
+            compact,
+            prob,
+            settings,
+            as_rng(rng),
+            checkpoint=checkpoint,
+            checkpoint_every=checkpoint_every,
+        )
     if not lazy:
         run.run()
     return run
