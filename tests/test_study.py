@@ -214,3 +214,62 @@ def test_resume_refuses_a_different_scene(tmp_path):
         run_scene(scene, out=out, resume=True)
     with pytest.raises(ValueError, match="no manifest"):
         run_scene(scene, out=tmp_path / "empty", resume=True)
+
+
+_LPR = """
+[scene]
+seed = 5
+[packing]
+n = 250
+box = 1.4
+[sintering]
+model = "lpr"
+vv = [0.64, 0.68]
+max_move = 0.05
+[measures]
+spheres = ["exact"]
+voxels = 0
+tessellation = false
+[outputs]
+tiff = false
+figures = false
+views = false
+"""
+
+
+def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+    """Ctrl-C inside the LPR run of a study: --resume continues from the LPR checkpoint (not from
+    green) and writes the same results.csv, byte for byte, as an uninterrupted run."""
+    import voxsinter.study as study
+    from voxsinter.sinter import lpr as L
+
+    scene = tmp_path / "lpr.toml"
+    scene.write_text(_LPR)
+    monkeypatch.setattr(study, "LPR_CHECKPOINT_SECONDS", 0.0)
+    step = L.LPRRun.step
+    taken = []
+    stop_at = {"step": None}
+
+    def counted_step(self):
+        if self.last.step == stop_at["step"]:
+            stop_at["step"] = None
+            raise KeyboardInterrupt
+        taken.append(self.last.step)
+        return step(self)
+
+    monkeypatch.setattr(L.LPRRun, "step", counted_step)
+    run_scene(scene, out=tmp_path / "whole", progress=False)
+    total = len(taken)
+    assert total > 8
+    taken.clear()
+    stop_at["step"] = 6
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out=cut, progress=False)
+    assert (cut / "compacts" / "lpr_checkpoint.npz").exists()
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "interrupted"
+    assert taken == list(range(6))
+    taken.clear()
+    run_scene(scene, out=cut, progress=False, resume=True)
+    assert taken == list(range(6, total))  # resumed at the checkpoint of step 6, not at green
+    assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()

@@ -44,6 +44,8 @@ from voxsinter.scene import load_scene, quick_scene, scene_hash, scene_to_toml
 __all__ = ["StudyResult", "run_scene"]
 
 MANIFEST_VERSION = 1
+#: Seconds of wall time between the checkpoints of an LPR run inside a study.
+LPR_CHECKPOINT_SECONDS = 120.0
 # SAF range of the maps: above V_V ~ 0.75 nearly every cell has SAF > 0.6, and over the full
 # (0, 1) range the peak would sit in the top bins with no visible SAF moves.
 _SAF_RANGE = (0.6, 1.0)
@@ -202,6 +204,7 @@ class _Run:
         self.map_vv: list[float] = []
         self.manifest: dict = {}
         self.stop = threading.Event()  # set by Ctrl-C: stop after the step under way
+        self.resuming = False
 
     # ---- bookkeeping ------------------------------------------------------------------
     def _write_manifest(self, status: str, **extra):
@@ -235,6 +238,7 @@ class _Run:
 
     # ---- the pipeline -----------------------------------------------------------------
     def execute(self, *, resume: bool) -> StudyResult:
+        self.resuming = resume
         self.out.mkdir(parents=True, exist_ok=True)
         done_steps = self._load_previous() if resume else set()
         write_text(self.out / "scene.toml", scene_to_toml(self.scene))
@@ -379,9 +383,28 @@ class _Run:
         return steps
 
     def _run_lpr(self, green, targets, states):
+        """Step LPR until every target is reached, checkpointing on the way.
+
+        The run's whole state goes to compacts/lpr_checkpoint.npz every
+        ``LPR_CHECKPOINT_SECONDS`` and on Ctrl-C, and the compact at each target to
+        compacts/lpr_target_<k>.npz as soon as it is reached, so ``--resume`` continues the
+        LPR run where it stopped (bit-identically) instead of from green.
+        """
         import voxsinter as vs
 
         sn = self.scene["sintering"]
+        folder = self.out / "compacts"
+        ckpt = folder / "lpr_checkpoint.npz"
+        k = 0
+        while self.resuming and k < len(targets):
+            path = folder / f"lpr_target_{k:02d}.npz"
+            if not path.exists():
+                break
+            c = Compact.load(path)
+            states[k] = (c, c.info.get("study_extra", {}))
+            k += 1
+        if k == len(targets):
+            return
         with self.timer("sintering"):
             run = vs.sinter_lpr(
                 green,
@@ -393,17 +416,26 @@ class _Run:
                 solver=sn["solver"],
                 max_move=sn["max_move"],
                 progress=self.progress,
+                lazy=True,
+                checkpoint=ckpt,
+                checkpoint_every=LPR_CHECKPOINT_SECONDS,
+                resume=self.resuming,
             )
-            k = 0
             for state in run:
                 while k < len(targets) and state.vv >= targets[k]:
                     extra = {"time": state.time, "lpr_step": state.step}
                     if getattr(state, "shrinkage", None) is not None:
                         extra["shrinkage"] = state.shrinkage
+                    c = state.compact
+                    c = c.replace(info={**c.info, "study_extra": extra})
+                    c.save(folder / f"lpr_target_{k:02d}.npz")
                     states[k] = (state.compact, extra)
                     k += 1
                 if k == len(targets):
                     break
+                if self.stop.is_set():  # Ctrl-C: keep the run for --resume
+                    run.save_checkpoint(ckpt)
+                    raise KeyboardInterrupt
 
     def _reload_step(self, spec):
         """A step completed before an interruption: reuse its maps for the peak path."""
