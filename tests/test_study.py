@@ -273,3 +273,47 @@ def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, mon
     run_scene(scene, out=cut, progress=False, resume=True)
     assert taken == list(range(6, total))  # resumed at the checkpoint of step 6, not at green
     assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
+
+
+_TIFF_SCENE = _SMALL.replace("vv = [0.70, 0.75, 0.80, 0.85, 0.90]", "vv = [0.70, 0.80]").replace(
+    "tiff = false", "tiff = true"
+)
+
+
+def test_full_disk_mid_run_leaves_only_complete_files_then_resumes(tmp_path):
+    """A write that cannot complete (the file-size limit stands in for a full disk: the OS
+    refuses the write part-way, as with ENOSPC) stops the run with a clear error, leaves no
+    half-written file under a final name, and --resume, once there is room, gives the table of
+    a run that never failed."""
+    import resource
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(_TIFF_SCENE)
+    whole = run_scene(scene, out=tmp_path / "whole", progress=False)
+    limit = 150_000  # bytes: compacts fit, the 48^3 label TIFFs (> 110 kB) do not
+
+    def small_disk():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a failed write, not a killed process
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    cut = tmp_path / "cut"
+    proc = subprocess.run(
+        [sys.executable, "-m", "voxsinter", "run", str(scene), "--out", str(cut), "--no-progress"],
+        preexec_fn=small_disk,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 1, proc.stderr
+    assert "make room and rerun with --resume" in proc.stderr
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "failed"
+    assert not list(cut.rglob("*.tmp*"))
+    for f in cut.rglob("*.npz"):
+        vs.Compact.load(f)  # every compact left is complete
+    for f in cut.rglob("*.tif"):
+        vs.read_tiff(f)
+    assert os.stat(cut / "manifest.json").st_mode & 0o044  # readable like any file made by open()
+    again = run_scene(scene, out=cut, progress=False, resume=True)
+    assert len(again.rows) == len(whole.rows)
+    assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()

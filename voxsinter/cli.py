@@ -226,6 +226,12 @@ def main(argv=None) -> int:
     except (ValueError, TypeError, FileNotFoundError) as exc:
         _log(f"error: {exc}")
         return 2
+    except OSError as exc:  # a full disk, a quota, a read-only folder
+        _log(
+            f"error: {exc}. Every file already written is complete (writes are atomic); "
+            "make room and rerun with --resume to continue"
+        )
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover
