@@ -14,8 +14,8 @@ import pytest
 
 import voxsinter as vs
 from voxsinter.contacts import find_contacts
-from voxsinter.sinter import lpr as L
 from voxsinter.sinter import _lpr_assembly as A
+from voxsinter.sinter import lpr as L
 from voxsinter.sinter._lpr_assembly import LPRSolveError, assemble, relative_velocity
 
 CENTER = np.array([0.6, 0.6, 0.6])  # RVE centre of the default box
@@ -268,7 +268,7 @@ def test_solvers_agree():
 
 
 def test_direct_picks_the_backend_by_size():
-    """"direct" is SuperLU for small systems and PARDISO (when installed) from 300 free
+    """ "direct" is SuperLU for small systems and PARDISO (when installed) from 300 free
     particles; both are reported as solver "direct" with their backend."""
     small = solve(*lattice(k=4), solver="direct")  # 63 free particles
     assert small.info.solver == "direct" and small.info.backend == "superlu"

@@ -105,7 +105,7 @@ def test_corrupt_newer_and_foreign_checkpoints_are_refused(tmp_path):
     with pytest.raises(ValueError, match="not a readable voxsinter LPR checkpoint"):
         vs.sinter_lpr(c, max_steps=2, checkpoint=bad, resume=True, **KW)
     foreign = c.save(tmp_path / "compact.npz")
-    with pytest.raises(ValueError, match="format 'voxsinter.compact'"):
+    with pytest.raises(ValueError, match=r"format 'voxsinter\.compact'"):
         vs.sinter_lpr(c, max_steps=2, checkpoint=foreign, resume=True, **KW)
     path = tmp_path / "run.npz"
     vs.sinter_lpr(c, max_steps=1, checkpoint=path, **KW)
