@@ -314,6 +314,24 @@ def test_viscosity_ratio_range(ratio, maker):
     assert np.abs(force[~sol.held]).max() <= tol * bnorm
 
 
+def test_default_tolerance_follows_the_attainable_residual():
+    """The default tol is 1e-10 up to mu_t / mu_n = 2,000 and 5e-14 mu_t / mu_n above (the
+    floor of the previous test grows like eps times the ratio): the default solve at 1e6
+    succeeds, with the residual it reports inside that bound."""
+    x, r = sparse_pack()
+    for ratio, tol in ((1.0, 1e-10), (1e3, 1e-10), (1e6, 5e-8)):
+        sol = solve(x, r, mu_n=0.1, mu_t=0.1 * ratio, solver="direct")
+        _sane(sol, tol)
+    with pytest.raises(LPRSolveError):  # the old fixed default is out of float64's reach
+        solve(*packed_1000(), mu_n=1.0, mu_t=1e6, solver="direct", tol=1e-10)
+
+
+def packed_1000():
+    """The 1,000-sphere packing of benchmarks/bench_stress.py (full mode)."""
+    c = vs.pack(1000, cv=0.24, mean_overlap=0.005, rng=3)
+    return c.centers, c.radii
+
+
 def test_tangent_spheres_are_switched_off():
     x = np.array([CENTER, CENTER + np.array([0.2, 0, 0]), CENTER + np.array([-0.19, 0, 0])])
     sol = solve(x, [0.1, 0.1, 0.1])  # 0-1 tangent (area 0), 0-2 overlapping

@@ -250,6 +250,8 @@ class _Problem:
         self.solver = choice(solver, "solver", _SOLVERS)
         if self.solver == "pardiso":
             direct_backend("pardiso")  # a clear error now, not at the first step
+        if tol is None:
+            tol = max(1e-10, 5e-14 * self.mu_t / self.mu_n)
         self.tol = as_float(tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False)
         self.spin_drag = as_float(
             spin_drag, "spin_drag", min_value=0.0, max_value=1.0, min_inclusive=False
@@ -387,7 +389,7 @@ def lpr_velocities(
     rate=1.0,
     weight="area",
     solver="auto",
-    tol=1e-10,
+    tol=None,
     spin_drag=1e-8,
 ) -> LPRVelocities:
     """Solve the LPR equilibrium velocities of a compact once (no time stepping).
@@ -411,8 +413,11 @@ def lpr_velocities(
         choose. "cg": block-Jacobi CG; "amg": CG preconditioned by smoothed-aggregation AMG.
         "auto": direct up to 150,000 free particles with PARDISO (20,000 with SuperLU), AMG
         above (measured: the direct solvers beat both CG variants at 1,000 and 10,000).
-    tol : float
-        Required relative residual ||K u - b|| / ||b||.
+    tol : float, optional
+        Required relative residual ||K u - b|| / ||b||. Default 1e-10, loosened to
+        5e-14 mu_t / mu_n above mu_t / mu_n = 2,000: float64 cannot do better, the residual a
+        direct solve reaches grows like eps times that ratio (measured 1.8e-10 at 1e5 and
+        1.8e-9 at 1e6 on a 1,000-sphere packing, benchmarks/bench_stress.py).
     spin_drag : float
         Relative rotational drag that fixes the mechanisms (module docstring).
 
@@ -1035,7 +1040,7 @@ def sinter_lpr(
     skin=None,
     conserve_volume=False,
     solver="auto",
-    tol=1e-10,
+    tol=None,
     spin_drag=1e-8,
     measure="auto",
     n_points=2**16,
@@ -1077,12 +1082,12 @@ def sinter_lpr(
         After each move, grow every radius so that its own volume (ball minus caps beyond its
         radical planes, :func:`own_volumes`) stays at its green value.
     solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
-        Linear solver (see :func:`lpr_velocities`). A direct solver factors K once and, on the
-        following steps, uses that factor as the preconditioner of CG warm-started from the
-        previous velocities; it refactors only when that takes more than 12 iterations (or the
-        set of free particles changes), so most steps cost a few back-solves.
-    tol : float
-        Required relative residual of every solve.
+        Linear solver (see :func:`lpr_velocities`); CG and AMG start from the previous step's
+        velocities, and AMG keeps its hierarchy while it still converges fast. (Reusing an old
+        factor as the CG preconditioner does not pay here: along the near-mechanisms, stiff
+        only through the tiny drag, K changes too much per step.)
+    tol : float, optional
+        Required relative residual of every solve (default: see :func:`lpr_velocities`).
     spin_drag : float
         Relative rotational drag fixing the mechanisms (module docstring).
     measure : {"auto", "exact", "qmc", "mc"}
