@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from voxsinter._atomic import atomic_path
+from voxsinter._npz import json_default, read_json, read_npz, write_npz
 from voxsinter._validate import as_float, as_float_array, as_int, as_rng, as_window
 
 __all__ = ["FORMAT_VERSION", "Compact", "agglomerate", "default_rve"]
@@ -176,65 +175,33 @@ class Compact:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        info = json.dumps(self.info, sort_keys=True, default=_json_default)
-        with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-            np.savez(
-                fh,
-                format="voxsinter.compact",
-                format_version=np.int64(FORMAT_VERSION),
-                centers=self._centers,
-                radii=self._radii,
-                box=self._box,
-                rve=self._rve,
-                info=np.str_(info),
-            )
-        return path
+        try:
+            info = json.dumps(self.info, sort_keys=True, default=json_default)
+        except TypeError as exc:
+            raise TypeError(f"info: {exc}") from None
+        return write_npz(
+            path,
+            "voxsinter.compact",
+            FORMAT_VERSION,
+            centers=self._centers,
+            radii=self._radii,
+            box=self._box,
+            rve=self._rve,
+            info=np.str_(info),
+        )
 
     @classmethod
     def load(cls, path) -> Compact:
         """Read a compact written by :meth:`save`; refuses other, newer or corrupt files."""
-        path = Path(path)
+        data = read_npz(path, "voxsinter.compact", FORMAT_VERSION, "compact")
         try:
-            # open the file ourselves: np.load(path) leaks its handle when the zip is corrupt
-            with open(path, "rb") as fh:
-                data = np.load(fh, allow_pickle=False)
-                if not hasattr(data, "files"):  # a bare .npy array, not an .npz archive
-                    raise ValueError(f"{path} is not a voxsinter compact file (not an .npz)")
-                with data:
-                    arrays, info = _read_npz(path, data)
-        except (zipfile.BadZipFile, OSError, EOFError, KeyError, json.JSONDecodeError) as exc:
-            if isinstance(exc, FileNotFoundError):
-                raise
+            arrays = {k: data[k] for k in ("centers", "radii", "box", "rve", "info")}
+        except KeyError as exc:
             raise ValueError(f"{path} is not a readable voxsinter compact file: {exc}") from None
+        info = read_json(path, arrays["info"], "compact")
         return cls(
             arrays["centers"], arrays["radii"], box=arrays["box"], rve=arrays["rve"], info=info
         )
-
-
-def _read_npz(path, data):
-    """(arrays, info) from an open .npz archive, checking its format tag and version."""
-    fmt = str(data["format"]) if "format" in data.files else None
-    if fmt != "voxsinter.compact":
-        raise ValueError(f"{path} is not a voxsinter compact file (format {fmt!r})")
-    version = int(data["format_version"])
-    if version > FORMAT_VERSION:
-        raise ValueError(
-            f"{path} has compact format version {version}; this voxsinter reads up to "
-            f"version {FORMAT_VERSION}: upgrade voxsinter"
-        )
-    if version < 1:
-        raise ValueError(f"{path} has an invalid compact format version {version}")
-    arrays = {k: data[k] for k in ("centers", "radii", "box", "rve")}
-    info = json.loads(str(data["info"]))
-    return arrays, info
-
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"info value of type {type(obj).__name__} is not JSON-serialisable")
 
 
 def agglomerate(compact: Compact, *, n_voids, void_radius=0.0, rng=None) -> Compact:

@@ -54,7 +54,6 @@ import importlib.util
 import json
 import time
 import warnings
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,7 +61,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from voxsinter._atomic import atomic_path
+from voxsinter._npz import json_default, read_json, read_npz, write_npz
 from voxsinter._progress import progress_bar
 from voxsinter._validate import as_float, as_int, as_rng, choice
 from voxsinter.compact import Compact
@@ -841,17 +840,16 @@ class LPRRun:
             "ref_centers": empty if self._ref is None else self._ref[0],
             "ref_radii": empty if self._ref is None else self._ref[1],
         }
-        text = json.dumps(meta, default=_json_default, allow_nan=True)
-        with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-            np.savez(
-                fh,
-                format=CHECKPOINT_FORMAT,
-                format_version=np.int64(CHECKPOINT_VERSION),
-                meta=np.str_(text),
-                has_velocities=np.bool_(self.velocities is not None),
-                has_pairs=np.bool_(self._pairs is not None),
-                **arrays,
-            )
+        text = json.dumps(meta, default=json_default, allow_nan=True)
+        write_npz(
+            path,
+            CHECKPOINT_FORMAT,
+            CHECKPOINT_VERSION,
+            meta=np.str_(text),
+            has_velocities=np.bool_(self.velocities is not None),
+            has_pairs=np.bool_(self._pairs is not None),
+            **arrays,
+        )
         self._last_save = time.monotonic()
         return path
 
@@ -988,40 +986,15 @@ def _history_row(state: LPRState) -> dict:
     }
 
 
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"value of type {type(obj).__name__} is not JSON-serialisable")
-
-
 def _read_checkpoint(path):
     """(meta, arrays) of an LPR checkpoint; refuses other, newer or corrupt files."""
-    path = Path(path)
+    arrays = read_npz(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "LPR checkpoint")
     try:
-        with open(path, "rb") as fh:
-            data = np.load(fh, allow_pickle=False)
-            if not hasattr(data, "files"):
-                raise ValueError(f"{path} is not a voxsinter LPR checkpoint (not an .npz)")
-            with data:
-                fmt = str(data["format"]) if "format" in data.files else None
-                if fmt != CHECKPOINT_FORMAT:
-                    raise ValueError(f"{path} is not a voxsinter LPR checkpoint (format {fmt!r})")
-                version = int(data["format_version"])
-                if version > CHECKPOINT_VERSION:
-                    raise ValueError(
-                        f"{path} has LPR checkpoint format version {version}; this voxsinter "
-                        f"reads up to version {CHECKPOINT_VERSION}: upgrade voxsinter"
-                    )
-                meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in data.files if k not in ("format", "meta")}
-    except (zipfile.BadZipFile, OSError, EOFError, KeyError, json.JSONDecodeError) as exc:
-        if isinstance(exc, FileNotFoundError):
-            raise
-        raise ValueError(f"{path} is not a readable voxsinter LPR checkpoint: {exc}") from None
-    for k in ("pairs_i", "pairs_j"):
-        arrays[k] = arrays[k].astype(np.int64)
+        meta = read_json(path, arrays.pop("meta"), "LPR checkpoint")
+        for k in ("pairs_i", "pairs_j"):
+            arrays[k] = arrays[k].astype(np.int64)
+    except KeyError as exc:
+        raise ValueError(f"{path} is not a readable voxsinter LPR checkpoint file: {exc}") from None
     return meta, arrays
 
 
