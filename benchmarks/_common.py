@@ -77,3 +77,17 @@ def machine() -> str:
     return f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores{mem}, {model}".strip(
         ", "
     )
+
+
+def print_rows(rows: list[dict]) -> None:
+    """Print result rows as an aligned table, with the pass/fail mark of rows that have a target."""
+    w = max(len(r["name"]) for r in rows)
+    for r in rows:
+        v = r["value"]
+        v = f"{v:.5g}" if isinstance(v, float) else str(v)
+        tgt = (
+            f"  target {r['target']}: {'pass' if r['passed'] else 'FAIL'}"
+            if r.get("target")
+            else ""
+        )
+        print(f"{r['name']:<{w}}  {v:>12} {r['unit']}{tgt}", flush=True)

@@ -35,7 +35,7 @@ HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:
     sys.path.insert(0, str(HERE.parent))
 
-from benchmarks._common import RESULTS, write_csv  # noqa: E402
+from benchmarks._common import RESULTS, print_rows, write_csv  # noqa: E402
 
 TARGET_SECONDS = 120.0
 N_TARGET = 14301
@@ -191,21 +191,8 @@ def main(quick: bool = False) -> list[dict]:
     fig.savefig(RESULTS / f"isotropic_curves{sfx}.png", dpi=130)
 
     write_csv(f"isotropic{sfx}", rows)
-    _print(rows)
+    print_rows(rows)
     return rows
-
-
-def _print(rows):
-    w = max(len(r["name"]) for r in rows)
-    for r in rows:
-        v = r["value"]
-        v = f"{v:.5g}" if isinstance(v, float) else str(v)
-        tgt = (
-            f"  target {r['target']}: {'pass' if r['passed'] else 'FAIL'}"
-            if r.get("target")
-            else ""
-        )
-        print(f"{r['name']:<{w}}  {v:>12} {r['unit']}{tgt}")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:
     sys.path.insert(0, str(HERE.parent))
 
-from benchmarks._common import RESULTS, tiny, write_csv  # noqa: E402
+from benchmarks._common import RESULTS, print_rows, tiny, write_csv  # noqa: E402
 
 TARGET_SECONDS = 600.0
 MU_N = 0.1
@@ -231,21 +231,8 @@ def main(quick: bool = False) -> list[dict]:
     plt.close(fig)
 
     write_csv(f"lpr_paths{sfx}", rows)
-    _print(rows)
+    print_rows(rows)
     return rows
-
-
-def _print(rows):
-    w = max(len(r["name"]) for r in rows)
-    for r in rows:
-        v = r["value"]
-        v = f"{v:.5g}" if isinstance(v, float) else str(v)
-        tgt = (
-            f"  target {r['target']}: {'pass' if r['passed'] else 'FAIL'}"
-            if r.get("target")
-            else ""
-        )
-        print(f"{r['name']:<{w}}  {v:>12} {r['unit']}{tgt}", flush=True)
 
 
 if __name__ == "__main__":
