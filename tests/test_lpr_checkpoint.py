@@ -96,6 +96,11 @@ def test_resume_refuses_another_run(tmp_path):
         vs.sinter_lpr(lattice(rng=1), max_steps=4, checkpoint=path, resume=True, **KW)
     with pytest.raises(ValueError, match="max_move"):
         vs.sinter_lpr(c, max_steps=4, checkpoint=path, resume=True, max_move=0.02, **KW)
+    # the solver may change (to get past a failed solve): same states to its tolerance
+    other = vs.sinter_lpr(c, max_steps=4, checkpoint=path, resume=True, solver="cg", **KW)
+    same = vs.sinter_lpr(c, max_steps=4, **KW)
+    assert other.last.solve.backend == "cg"
+    np.testing.assert_allclose(other.last.compact.centers, same.last.compact.centers, atol=1e-9)
 
 
 def test_corrupt_newer_and_foreign_checkpoints_are_refused(tmp_path):

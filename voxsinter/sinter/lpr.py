@@ -97,6 +97,7 @@ CHECKPOINT_FORMAT = "voxsinter.lpr_checkpoint"
 CHECKPOINT_VERSION = 1
 # settings a resumed run may change (limits and display); every other one must match
 _MUTABLE_SETTINGS = ("until_vv", "max_steps", "progress", "record_every")
+_MUTABLE_PROBLEM = ("solver", "tol")  # e.g. to get past a failed solve
 _V0_NAMES = ("constant", "size", "strain")
 
 
@@ -858,7 +859,11 @@ class LPRRun:
         meta, arr = _read_checkpoint(path)
         if meta["green_digest"] != _digest(green):
             raise ValueError(f"checkpoint {path} was written by a run of another green compact")
-        if meta["problem"] != json.loads(json.dumps(problem.describe())):
+        mine = json.loads(json.dumps(problem.describe()))
+        theirs = dict(meta["problem"])
+        for k in _MUTABLE_PROBLEM:
+            mine.pop(k), theirs.pop(k)
+        if theirs != mine:
             raise ValueError(
                 f"checkpoint {path} was written with other LPR parameters: "
                 f"{meta['problem']} (this call: {problem.describe()})"
@@ -1083,11 +1088,12 @@ def sinter_lpr(
         Seconds between checkpoints (0: after every step).
     resume : bool
         Continue from ``checkpoint`` if that file exists (else start from green). The compact and
-        every parameter but ``until_vv``, ``max_steps``, ``record_every`` and ``progress`` must
-        be those of the run that wrote it (ValueError otherwise); the states reached are then
-        bit-identical to those of a run never stopped. A resumed run's ``states`` start at the
-        checkpoint; ``run.history`` lists (step, time, vv, sss, shrinkage) of every recorded
-        state since green.
+        every parameter but ``until_vv``, ``max_steps``, ``record_every``, ``progress``,
+        ``solver`` and ``tol`` must be those of the run that wrote it (ValueError otherwise);
+        with the same solver and tol the states reached are bit-identical to those of a run
+        never stopped (another solver agrees to its tolerance). A resumed run's ``states``
+        start at the checkpoint; ``run.history`` lists (step, time, vv, sss, shrinkage) of every
+        recorded state since green.
 
     Returns
     -------
