@@ -68,7 +68,7 @@ def _iso_path(c, until):
     from voxsinter.exact import exact_measures
 
     g = exact_measures(c)
-    cu = vs.densification_curve(c, vv=np.linspace(g.vv, until, 12)[1:], sphere_method="exact")
+    cu = vs.densification_curve(c, vv=np.linspace(g.vv, until, 25)[1:], sphere_method="exact")
     vv = np.r_[g.vv, cu.column("spheres_vv")]
     sss = np.r_[g.sss, cu.column("spheres_sss")]
     return vv, sss
@@ -94,7 +94,70 @@ def _at(vv, y, grid):
     return np.interp(grid, np.maximum.accumulate(vv), y)
 
 
-def main(quick: bool = False) -> list[dict]:
+def _compare(rows, label, vv, sss, iso, sigma, grid):
+    """Rows comparing one LPR path with the isotropic one, on the grid points it reached."""
+    reached = float(np.max(vv))
+    rows.append(dict(name=f"{label}: V_V^S reached", value=reached, unit="V_V^S"))
+    on = grid <= reached + 1e-9
+    if not on.any():
+        return
+    d = _at(vv, sss, grid[on]) - _at(*iso, grid[on])
+    z = d / np.maximum(sigma[on], 1e-12)
+    for g, dg, zg in zip(grid[on], d, z):
+        rows.append(
+            dict(
+                name=f"{label}: Sbar_SS(LPR) - Sbar_SS(iso) at V_V^S {g:.2f}",
+                value=float(dg),
+                unit="",
+                sigma=float(zg),
+                summary=False,
+            )
+        )
+    k = int(np.argmax(np.abs(d)))
+    rows.append(
+        dict(
+            name=f"{label}: Sbar_SS(LPR) - Sbar_SS(iso), mean over V_V^S "
+            f"{grid[0]:.2f}..{grid[on][-1]:.2f}",
+            value=float(d.mean()),
+            unit="",
+        )
+    )
+    rows.append(
+        dict(
+            name=f"{label}: largest difference {d[k]:+.4f} at V_V^S {grid[on][k]:.2f}, "
+            "in seed-to-seed std of the isotropic path",
+            value=float(abs(z[k])),
+            unit="sigma",
+        )
+    )
+
+
+def _load_previous(sfx):
+    """LPR paths and timing rows of an earlier full run (for ``--reanalyse``)."""
+    import csv
+
+    with open(RESULTS / f"lpr_paths_curves{sfx}.csv", newline="") as fh:
+        curves = [r for r in csv.DictReader(fh) if r["path"].startswith("LPR")]
+    with open(RESULTS / f"lpr_paths{sfx}.csv", newline="") as fh:
+        old = list(csv.DictReader(fh))
+    keep = [
+        r
+        for r in old
+        if ("green to" in r["name"] or "of which" in r["name"] or r["name"].startswith("dt "))
+    ]
+    for r in keep:
+        r["value"] = float(r["value"])
+        if r.get("passed") in ("True", "False"):
+            r["passed"] = r["passed"] == "True"
+    paths = {}
+    for r in curves:
+        paths.setdefault(r["path"], []).append((float(r["vv"]), float(r["sss"])))
+    return {k: np.array(v).T for k, v in paths.items()}, keep
+
+
+def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
+    """Run the benchmark; ``reanalyse``: reuse the LPR paths and timings of the last run and
+    recompute only the isotropic paths, their seed spread and the comparison."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -132,9 +195,12 @@ def main(quick: bool = False) -> list[dict]:
                 keep(f"isotropic, {kind}", vv, sss)
             at.append(_at(vv, sss, grid))
         sigma[kind] = np.std(np.array(at), axis=0, ddof=1)
+        for g, sg in zip(grid, sigma[kind]):
+            curves.append({"path": f"isotropic seed-to-seed std, {kind}", "vv": g, "sss": sg})
         rows.append(
             dict(
-                name=f"isotropic {kind}: seed-to-seed std of Sbar_SS ({len(seeds)} seeds)",
+                name=f"isotropic {kind}: seed-to-seed std of Sbar_SS ({len(seeds)} seeds), "
+                f"largest over V_V^S {grid[0]:.2f}..{grid[-1]:.2f}",
                 value=float(sigma[kind].max()),
                 unit="",
             )
@@ -148,56 +214,50 @@ def main(quick: bool = False) -> list[dict]:
     )
 
     # ---- the four LPR runs ------------------------------------------------------------------
+    previous, timing = _load_previous(sfx) if reanalyse else ({}, [])
+    rows += [r for r in timing if not r["name"].startswith("dt ")]
     for kind in ("plain", "agglomerated"):
         for mu_t in MU_TS:
             c = green[(kind, seeds[0])]
-            vv, sss, sec, steps, status, solve = _lpr_path(c, mu_t, until, MAX_MOVE)
             label = f"LPR {kind}, mu_t={mu_t:g}"
+            if reanalyse:
+                vv, sss = previous[label]
+            else:
+                vv, sss, sec, steps, status, solve = _lpr_path(c, mu_t, until, MAX_MOVE)
+                rows.append(
+                    dict(
+                        name=f"{label}: green to {until:g} ({c.n} spheres, {steps} steps, "
+                        f"{status})",
+                        value=sec,
+                        unit="s",
+                        target=f"< {TARGET_SECONDS:g} s" if not quick else "",
+                        passed=bool(sec < TARGET_SECONDS and status == "until_vv")
+                        if not quick
+                        else "",
+                    )
+                )
+                rows.append(dict(name=f"{label}: of which velocity solves", value=solve, unit="s"))
             keep(label, vv, sss)
-            rows.append(
-                dict(
-                    name=f"{label}: green to {until:g} ({c.n} spheres, {steps} steps, {status})",
-                    value=sec,
-                    unit="s",
-                    target=f"< {TARGET_SECONDS:g} s" if not quick else "",
-                    passed=bool(sec < TARGET_SECONDS and status == "until_vv") if not quick else "",
-                )
-            )
-            rows.append(dict(name=f"{label}: of which velocity solves", value=solve, unit="s"))
-            d = _at(vv, sss, grid) - _at(*iso[kind], grid)
-            rows.append(
-                dict(
-                    name=f"{label}: Sbar_SS(LPR) - Sbar_SS(iso), mean over V_V^S "
-                    f"{grid[0]:g}..{grid[-1]:g}",
-                    value=float(d.mean()),
-                    unit="",
-                )
-            )
-            k = int(np.argmax(np.abs(d)))
-            rows.append(
-                dict(
-                    name=f"{label}: largest |difference| (at V_V^S {grid[k]:g}), "
-                    "in seed-to-seed std",
-                    value=float(abs(d[k]) / max(sigma[kind][k], 1e-12)),
-                    unit="sigma",
-                )
-            )
+            _compare(rows, label, vv, sss, iso[kind], sigma[kind], grid)
 
     # ---- step-size check --------------------------------------------------------------------
-    small = _pack(150 if tiny() else (500 if quick else 1500), 4)
-    a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
-    b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
-    lo = max(a[0][0], b[0][0])
-    fine = np.linspace(lo, min(a[0][-1], b[0][-1]), 20)
-    dd = np.abs(_at(a[0], a[1], fine) - _at(b[0], b[1], fine)).max()
-    rows.append(
-        dict(
-            name=f"dt check ({small.n} spheres): max |Sbar_SS(max_move {MAX_MOVE:g}) - "
-            f"Sbar_SS({MAX_MOVE / 2:g})|",
-            value=float(dd),
-            unit="",
+    if reanalyse:
+        rows += [r for r in timing if r["name"].startswith("dt ")]
+    else:
+        small = _pack(150 if tiny() else (500 if quick else 1500), 4)
+        a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
+        b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
+        lo = max(a[0][0], b[0][0])
+        fine = np.linspace(lo, min(a[0][-1], b[0][-1]), 20)
+        dd = np.abs(_at(a[0], a[1], fine) - _at(b[0], b[1], fine)).max()
+        rows.append(
+            dict(
+                name=f"dt check ({small.n} spheres): max |Sbar_SS(max_move {MAX_MOVE:g}) - "
+                f"Sbar_SS({MAX_MOVE / 2:g})|",
+                value=float(dd),
+                unit="",
+            )
         )
-    )
 
     write_csv(f"lpr_paths_curves{sfx}", curves)
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -238,4 +298,10 @@ def main(quick: bool = False) -> list[dict]:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="700 spheres, paths to 0.8")
-    main(quick=ap.parse_args().quick)
+    ap.add_argument(
+        "--reanalyse",
+        action="store_true",
+        help="reuse the LPR paths and timings of the last run; redo the isotropic side",
+    )
+    args = ap.parse_args()
+    main(quick=args.quick, reanalyse=args.reanalyse)
