@@ -206,15 +206,15 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
         kjj *= sj[:, :, None] * sj[:, None, :]
         kij *= si[:, :, None] * sj[:, None, :]
     ri, rj = index[i], index[j]
-    # diagonal blocks: sum over contacts
-    diag = np.zeros((nf, 36))
+    # diagonal blocks: sum over contacts, all 36 entries at once as one sparse product
+    # (72 bincounts took 0.15 s at 10,000 particles)
     fi, fj = ri >= 0, rj >= 0
-    for rows, blocks, mask in ((ri, kii, fi), (rj, kjj, fj)):
-        for c in range(36):
-            diag[:, c] += np.bincount(
-                rows[mask], weights=blocks[mask].reshape(-1, 36)[:, c], minlength=nf
-            )
-    diag = diag.reshape(nf, 6, 6)
+    rows = np.concatenate([ri[fi], rj[fj]])
+    gather = sp.csr_matrix(
+        (np.ones(len(rows)), (rows, np.arange(len(rows)))), shape=(nf, len(rows))
+    )
+    diag = gather @ np.concatenate([kii[fi], kjj[fj]]).reshape(-1, 36)
+    diag = np.ascontiguousarray(diag).reshape(nf, 6, 6)
     drag = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n,))[free]
     idx = np.arange(3, 6)
     diag[:, idx, idx] += drag[:, None]
@@ -230,9 +230,7 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
     # right-hand side
     f = (w * mu_n * v0)[:, None] * e  # (m, 3)
     b = np.zeros((nf, 6))
-    for c in range(3):
-        b[:, c] += np.bincount(ri[fi], weights=f[fi, c], minlength=nf)
-        b[:, c] -= np.bincount(rj[fj], weights=f[fj, c], minlength=nf)
+    b[:, :3] = gather @ np.concatenate([f[fi], -f[fj]])
     return K, b.reshape(-1), index
 
 
