@@ -484,9 +484,10 @@ def test_strain_run_is_isotropic_contraction():
     x0 = c.centers
     fix = np.argmin(np.sum((x0 - CENTER) ** 2, axis=1))
     s = 1 - run.states[-1].shrinkage
-    np.testing.assert_allclose(
-        run.last.compact.centers - x0[fix], s * (x0 - x0[fix]), rtol=1e-9, atol=1e-12
-    )
+    # to 1e-10 relative to the field (issue 6), as for one solve
+    expect = s * (x0 - x0[fix])
+    err = np.abs(run.last.compact.centers - x0[fix] - expect).max() / np.abs(expect).max()
+    assert err < 1e-10
     assert f.shape == x0.shape
 
 
