@@ -544,3 +544,32 @@ def test_no_warnings_on_quiet_run():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         vs.sinter_lpr(c, max_steps=2, until_vv=1.0, measure="qmc", n_points=2048)
+
+
+@pytest.mark.slow
+def test_lpr_path_of_a_plain_compact_follows_the_isotropic_one():
+    """Issue 6: without agglomeration LPR and isotropic sintering give the same Sbar_SS vs V_V^S
+    path within error bars. The error bar is the realisation spread: the standard deviation of
+    the isotropic Sbar_SS over four packings (seeds) at the same V_V^S; exact measures have no
+    sampling error. (benchmarks/bench_lpr_paths.py does this at 5,000 spheres and to 0.95,
+    with agglomerated compacts too.)"""
+    from voxsinter.exact import exact_measures
+
+    grid = np.array([0.70, 0.75, 0.80])
+    iso = []
+    for seed in (1, 2, 3, 4):
+        c = vs.pack(1500, box=1.4, rng=seed)
+        g = exact_measures(c).vv
+        cu = vs.densification_curve(c, vv=np.linspace(g, 0.8, 13)[1:], sphere_method="exact")
+        vv = np.r_[g, cu.column("spheres_vv")]
+        sss = np.r_[exact_measures(c).sss, cu.column("spheres_sss")]
+        iso.append(np.interp(grid, vv, sss))
+        if seed == 1:
+            green = c
+    iso = np.array(iso)
+    sigma = iso.std(axis=0, ddof=1)
+    run = vs.sinter_lpr(green, until_vv=0.8, max_move=0.05, measure="exact")
+    assert run.status == "until_vv"
+    vv = np.maximum.accumulate([s.vv for s in run.states])
+    lpr = np.interp(grid, vv, [s.measures.sss for s in run.states])
+    assert np.all(np.abs(lpr - iso[0]) < 3 * sigma), (lpr - iso[0], sigma)
