@@ -370,7 +370,7 @@ def bench_lpr(cfg, compacts) -> list[dict]:
             value=p,
             unit="",
             stage="lpr",
-            note="solver 'auto' switches direct -> amg above 2,000 free",
+            note="solver 'auto': direct (PARDISO when installed) up to 150,000 free particles",
         )
     )
     return rows
@@ -492,9 +492,48 @@ def main(quick: bool = False) -> list[dict]:
     return rows
 
 
+def lpr_only() -> list[dict]:
+    """Redo only the LPR stage of the full mode and replace its rows in results/scaling.csv."""
+    import csv
+
+    import voxsinter as vs
+
+    cfg = settings(False)
+    with tempfile.TemporaryDirectory() as tmp:
+        compacts = {}
+        for n in cfg["lpr"]:
+            compacts[n] = Path(tmp) / f"pack_{n}.npz"
+            vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1).save(compacts[n])
+        new = bench_lpr(cfg, compacts)
+    with open(RESULTS / "scaling.csv", newline="") as fh:
+        old = [
+            {k: v for k, v in r.items() if v != ""}
+            for r in csv.DictReader(fh)
+            if "LPR" not in r["name"]
+        ]
+    for r in old:
+        for k, v in r.items():
+            try:
+                r[k] = float(v) if k not in ("name", "unit", "stage", "note", "solver") else v
+            except ValueError:
+                pass
+    rows = old + new
+    write_csv("scaling", rows)
+    plot(rows, RESULTS / "scaling.png")
+    for r in new:
+        print(f"{r['name'][:66]:66s} {r['value']:12.4g} {r.get('unit', '')}")
+    return rows
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true")
-    main(quick=ap.parse_args().quick)
+    ap.add_argument(
+        "--lpr-only",
+        action="store_true",
+        help="rerun only the LPR stage (full sizes) and update results/scaling.csv",
+    )
+    args = ap.parse_args()
+    lpr_only() if args.lpr_only else main(quick=args.quick)
