@@ -47,6 +47,8 @@ from benchmarks._common import RESULTS
 # 700-4,000 iterations on these near-mechanism networks (48 s for AMG at 10,000), so 100,000
 # would take most of an hour each and is not tried
 BUDGET = {"pardiso": 120_000, "superlu": 20_000, "cg": 20_000, "amg": 20_000}
+if os.environ.get("VOXSINTER_BENCH_LPR_AMG_MAX"):  # to leave the slowest AMG solves out
+    BUDGET["amg"] = int(os.environ["VOXSINTER_BENCH_LPR_AMG_MAX"])
 
 
 def solvers():
@@ -109,6 +111,8 @@ def time_step(compact, solver, repeats):
         ta.append(sol.assembly_seconds)
         ts.append(sol.info.seconds)
         sols.append(sol)
+        if sol.info.seconds > 5.0:  # slow solves: one is enough to know they miss
+            break
     return float(np.median(tc)), float(np.median(ta)), float(np.median(ts)), sols[-1]
 
 
