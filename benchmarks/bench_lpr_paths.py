@@ -20,6 +20,16 @@ shrinks) and on the same compact with agglomerate voids (``vs.agglomerate``, 25 
   (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
   converged in dt.
 
+Measured (results/lpr_paths.csv, 2026-12-13): the plain paths follow the isotropic one within
+1.2 sigma up to V_V^S 0.90 and sit 0.0075 (5.7 sigma) above it at 0.95; the agglomerated paths
+rise above the isotropic one from 0.8 on (+0.024, 2.6 sigma, at 0.90); mu_t 0.01 and 0.1 differ
+by < 0.0003. The agglomerated runs peak at V_V^S 0.909, then the RVE de-densifies for about
+1,000 steps until the bounding box of the spheres reaches the RVE and the run stops; most
+likely the surface of the shrinking compact enters the window while a few protruding or
+left-behind particles keep the bounding box wide (the stop criterion needs a robust outer
+surface; a larger box would let the agglomerated runs reach 0.95). The comparison uses only
+the path up to its peak.
+
 Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
 lpr_paths.png (the six paths in one figure). ``--quick``: 700 spheres, paths to 0.8, a
 500-sphere dt check, files with a ``_quick`` suffix.
@@ -273,7 +283,11 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
         pts = [(r["vv"], r["sss"]) for r in curves if r["path"] == label]
         if pts:
             x, y = np.array(pts).T
-            ax.plot(x, y, color=col, ls=ls, lw=2 if label.startswith("iso") else 1.4, label=label)
+            top = int(np.argmax(x)) + 1  # the RVE de-densifies after the peak (see notes)
+            lw = 2 if label.startswith("iso") else 1.4
+            ax.plot(x[:top], y[:top], color=col, ls=ls, lw=lw, label=label)
+            if top < len(x):
+                ax.plot(x[top - 1 :], y[top - 1 :], color=col, ls=":", lw=0.8, alpha=0.6)
     for kind in ("plain", "agglomerated"):
         base = _at(*iso[kind], grid)
         ax.errorbar(grid, base, yerr=2 * sigma[kind], fmt="none", ecolor="0.4", capsize=3)
@@ -281,7 +295,8 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     ax.set_ylabel("Sbar_SS = S_V^SS / (S_V^SS + S_V^SV)")
     ax.set_title(
         f"LPR vs isotropic sintering, {green[('plain', seeds[0])].n} spheres, mu_n = {MU_N:g}"
-        "\n(error bars: 2 x seed-to-seed std of the isotropic path)",
+        "\n(error bars: 2 x seed-to-seed std of the isotropic path; dotted: an LPR path "
+        "after its V_V^S peak)",
         fontsize=10,
     )
     ax.legend(fontsize=8)
