@@ -19,9 +19,10 @@ particle). Each row says which.
 Targets (issue 6): 10,000 particles under 1 s per step, 100,000 under 15 s per step, >= 20x faster
 than dense LU at 800 particles, memory linear in n (bytes of K per particle roughly constant).
 Sizes above a solver's budget (``BUDGET``) are skipped, with a row that says so; the committed
-full run set VOXSINTER_BENCH_LPR_AMG_MAX=2000, leaving AMG at 10,000 out (48 s per solve in
-696 iterations in the quick run, results/quick/lpr_quick.csv). Solves over 5 s are not repeated. Timings are
-from a 2-core machine; MKL uses both cores.
+full run set VOXSINTER_BENCH_LPR_AMG_MAX=2000, leaving AMG at 10,000 out (48 s per solve in 696
+iterations when it was last measured, 2026-12-13 morning), and quick mode runs no iterative
+solver at 10,000. Solves over 5 s are not repeated. Timings are from a 2-core machine; MKL
+uses both cores.
 """
 
 from __future__ import annotations
@@ -176,7 +177,8 @@ def main(quick: bool = False) -> list[dict]:
     for n in sizes:
         comp, source = compact_for(n)
         for solver in solvers():
-            if comp.n > BUDGET[solver] or (quick and solver == "cg" and comp.n > 5000):
+            slow_iterative = solver in ("cg", "amg") and comp.n > 5000
+            if comp.n > BUDGET[solver] or (quick and slow_iterative):
                 add(
                     f"lpr_step_{solver}_n{n}",
                     float("nan"),
