@@ -31,8 +31,8 @@ surface; a larger box would let the agglomerated runs reach 0.95). The compariso
 the path up to its peak.
 
 Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
-lpr_paths.png (the six paths in one figure). ``--quick``: 700 spheres, paths to 0.8, a
-500-sphere dt check, files with a ``_quick`` suffix.
+lpr_paths.png (the six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a
+300-sphere dt check, files with a ``_quick`` suffix.
 """
 
 from __future__ import annotations
@@ -174,8 +174,8 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     import matplotlib.pyplot as plt
 
     sfx = "_quick" if quick else ""
-    n = 150 if tiny() else (700 if quick else 5000)
-    until = 0.7 if tiny() else (0.8 if quick else 0.95)
+    n = 150 if tiny() else (400 if quick else 5000)
+    until = 0.7 if tiny() else (0.75 if quick else 0.95)
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
     seeds = (1, 2) if quick or tiny() else (1, 2, 3)
     rows: list[dict] = []
@@ -254,7 +254,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     if reanalyse:
         rows += [r for r in timing if r["name"].startswith("dt ")]
     else:
-        small = _pack(150 if tiny() else (500 if quick else 1500), 4)
+        small = _pack(150 if tiny() else (300 if quick else 1500), 4)
         a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
         b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
         lo = max(a[0][0], b[0][0])
@@ -312,7 +312,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="700 spheres, paths to 0.8")
+    ap.add_argument("--quick", action="store_true", help="400 spheres, paths to 0.75")
     ap.add_argument(
         "--reanalyse",
         action="store_true",
