@@ -88,9 +88,9 @@ __all__ = [
     "sinter_lpr",
 ]
 
-# "auto" solver: direct up to this many free particles, AMG-preconditioned CG above. PARDISO
-# factors 100,000 particles in about 45 s and 10 GB (benchmarks/bench_lpr.py); SuperLU is
-# 28x slower at 10,000.
+# "auto" solver: direct up to this many free particles, AMG-preconditioned CG above. A PARDISO
+# step at 100,000 particles takes 62 s and 5.4 GB (benchmarks/bench_lpr.py); SuperLU is 18x
+# slower than PARDISO at 10,000.
 _DIRECT_MAX = {"pardiso": 150_000, "superlu": 20_000}
 _SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
 CHECKPOINT_FORMAT = "voxsinter.lpr_checkpoint"
@@ -637,7 +637,6 @@ class LPRRun:
         r2 = np.sum((compact.centers - problem.center) ** 2, axis=1)
         self._fixed = int(np.argmin(r2)) if n else -1
         self._L0 = self._rms(compact.centers)
-        self._rmean = float(compact.radii.mean()) if n else 0.0
         self._margin0 = self._margin(compact)
         self._check_boundary = self._margin0 > 0
         self._current = self._record_state(compact, 0.0, None, 0, 0.0, 0.0, False)
@@ -801,18 +800,12 @@ class LPRRun:
         comp = cur.compact
         meta = {
             "problem": self._prob.describe(),
-            "settings": {k: v for k, v in dataclasses.asdict(self._set).items() if k != "extra"},
-            "measure_method": self.measure_method,
+            "settings": _settings_dict(self._set),
             "green_digest": self._green_digest,
             "step": self._step,
             "time": self._time,
             "status": self.status,
             "warned": self._warned,
-            "fixed": self._fixed,
-            "L0": self._L0,
-            "rmean": self._rmean,
-            "margin0": self._margin0,
-            "check_boundary": bool(self._check_boundary),
             "rng": self._rng.bit_generator.state,
             "current": {
                 "dt": cur.dt,
@@ -868,29 +861,19 @@ class LPRRun:
                 f"checkpoint {path} was written with other LPR parameters: "
                 f"{meta['problem']} (this call: {problem.describe()})"
             )
-        mine = {k: v for k, v in dataclasses.asdict(settings).items() if k != "extra"}
+        mine = _settings_dict(settings)
         for k, v in meta["settings"].items():
             if k not in _MUTABLE_SETTINGS and mine.get(k) != v:
                 raise ValueError(
                     f"checkpoint {path} was written with {k}={v!r}; this call has {mine.get(k)!r}"
                 )
-        run = cls.__new__(cls)
-        run._prob, run._set = problem, settings
-        run._rng = rng
+        # everything that follows from the green compact is derived again, as in a new run
+        run = cls(green, problem, settings, rng, checkpoint=path, checkpoint_every=every)
         rng.bit_generator.state = meta["rng"]
-        run.status = "running"
-        run.error = None
-        run.measure_method = meta["measure_method"]
-        run._cache = SolverCache()
         run.velocities = arr["velocities"] if arr["has_velocities"] else None
         run._pairs = (arr["pairs_i"], arr["pairs_j"]) if arr["has_pairs"] else None
         run._ref = (arr["ref_centers"], arr["ref_radii"]) if arr["has_pairs"] else None
         run._time, run._step, run._warned = meta["time"], meta["step"], meta["warned"]
-        run._n = len(arr["radii"])
-        run._green_digest = meta["green_digest"]
-        run._target = arr["target"]
-        run._fixed, run._L0, run._rmean = meta["fixed"], meta["L0"], meta["rmean"]
-        run._margin0, run._check_boundary = meta["margin0"], meta["check_boundary"]
         cur = meta["current"]
         comp = Compact(
             arr["centers"], arr["radii"], box=arr["box"], rve=arr["rve"], info=meta["compact_info"]
@@ -913,7 +896,6 @@ class LPRRun:
         run.history = meta["history"]
         if meta["status"] == "boundary":
             run.status = "boundary"
-        run._set_checkpoint(path, every)
         return run
 
     def _needs_rebuild(self, x, r) -> bool:
@@ -966,11 +948,17 @@ class LPRRun:
     def set_solver(self, solver: str, *, tol=None) -> None:
         """Change the solver (and tolerance) for the following steps."""
         self._prob.solver = choice(solver, "solver", _SOLVERS)
+        if self._prob.solver == "pardiso":
+            direct_backend("pardiso")
         self._cache.clear()
         if tol is not None:
             self._prob.tol = as_float(
                 tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False
             )
+
+
+def _settings_dict(settings: _Settings) -> dict:
+    return {k: v for k, v in dataclasses.asdict(settings).items() if k != "extra"}
 
 
 def _digest(compact: Compact) -> str:
