@@ -54,6 +54,9 @@ TARGET_SECONDS = 600.0
 MU_N = 0.1
 MU_TS = (0.01, 0.1)
 MAX_MOVE = 0.05
+# The RVE: 0.8 wide in the 1.4 box. The agglomerated compacts shrink by about 17% linearly on
+# the way to 0.95, and the RVE must stay a mean radius inside the compact's outer surface.
+RVE = np.array([[0.3, 0.3, 0.3], [1.1, 1.1, 1.1]])
 
 
 def _pack(n_wanted, seed):
@@ -63,7 +66,7 @@ def _pack(n_wanted, seed):
     c = vs.pack(n_wanted, box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
     if abs(c.n - n_wanted) > 0.01 * n_wanted:
         c = vs.pack(round(n_wanted**2 / c.n), box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
-    return c
+    return c.replace(rve=RVE)
 
 
 def _agglomerated(c, seed):

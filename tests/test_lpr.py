@@ -518,11 +518,36 @@ def test_until_vv_stop_and_new_contacts_join():
 
 def test_boundary_warning_then_stop():
     c = _cube(k=3, radius=0.55)
+    c = c.replace(rve=[[0.25] * 3, [0.95] * 3])  # the surface starts 0.27 out, a radius is 0.22
     with pytest.warns(L.LPRBoundaryWarning):
         run = vs.sinter_lpr(
             c, until_vv=1.0, max_steps=3000, max_move=0.05, measure="qmc", n_points=2048, rng=0
         )
     assert run.status == "boundary"
+
+
+def test_boundary_stop_ignores_left_behind_particles():
+    """Two isolated particles in the corners (held, they never move) keep the bounding box at the
+    box, yet the run stops once the compact's own surface comes within a mean radius of the
+    RVE: the surface is the 1% quantile of the extents (the third lowest of 218 here)."""
+    cube = _cube(k=6, radius=0.55)
+    x = np.vstack([cube.centers, [[0.01, 0.01, 0.01], [1.19, 1.19, 1.19]]])
+    r = np.r_[cube.radii, 0.005, 0.005]
+    c = vs.Compact(x, r, box=cube.box, rve=[[0.15] * 3, [1.05] * 3])  # 0.16 in, radii 0.11
+    with pytest.warns(L.LPRBoundaryWarning):
+        run = vs.sinter_lpr(
+            c, until_vv=1.0, max_steps=2000, max_move=0.05, measure="qmc", n_points=1024, rng=0
+        )
+    assert run.status == "boundary"
+
+    def surface_gap(comp):
+        lo = np.sort(comp.centers - comp.radii[:, None], axis=0)[2]
+        hi = np.sort(comp.centers + comp.radii[:, None], axis=0)[-3]
+        return min(np.min(comp.rve[0] - lo), np.min(hi - comp.rve[1]))
+
+    mean_r = r.mean()
+    assert surface_gap(run.last.compact) < mean_r <= surface_gap(run.states[-2].compact)
+    np.testing.assert_array_equal(run.last.compact.centers[-2:], x[-2:])  # held at rest
 
 
 def test_error_leaves_last_good_state():

@@ -52,7 +52,7 @@ _CHILD = textwrap.dedent(
     """
     import os, signal, sys
     import numpy as np
-    sys.path.insert(0, {tests!r})
+    sys.path[:0] = [{root!r}, {tests!r}]  # this checkout, installed or not
     from test_lpr_checkpoint import KW, lattice
     import voxsinter as vs
     from voxsinter.sinter import lpr as L
@@ -73,7 +73,7 @@ _CHILD = textwrap.dedent(
 
 def test_sigkill_mid_run_then_resume_matches_an_uninterrupted_run(tmp_path):
     path = tmp_path / "run.npz"
-    code = _CHILD.format(tests=str(ROOT / "tests"), path=str(path))
+    code = _CHILD.format(root=str(ROOT), tests=str(ROOT / "tests"), path=str(path))
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, timeout=300, check=False)
     assert proc.returncode == -signal.SIGKILL
     meta, _ = L._read_checkpoint(path)

@@ -39,22 +39,37 @@ def brute_coordination(centers, radii, rve):
 
 
 def oracle_deposit(
-    radii, box, *, penalty, exponent, max_rejections, step0, shrink, min_step, seed, trace_k=-1
+    radii,
+    box,
+    *,
+    penalty,
+    exponent,
+    max_rejections,
+    step0,
+    shrink,
+    min_step,
+    seed,
+    trace_k=-1,
+    chunk=2000,
 ):
     """Slow NumPy version of MODEL.md section 2, written from the model text.
 
     Neighbours by brute force over every placed sphere (no cell grid), randomness from the
-    legacy RandomState stream that numba's np.random reproduces. Per particle: x, y draws, the
-    drop to the highest contact, the descent with ball-uniform trial moves (rejection from the
-    cube), and the lid check.
+    legacy RandomState stream that numba's np.random reproduces, reseeded as pack() documents:
+    particles go in chunks of ``chunk``, chunk k drawing from the seed that
+    SeedSequence([seed, k]) generates. Per particle: x, y draws, the drop to the highest
+    contact, the descent with ball-uniform trial moves (rejection from the cube), and the lid
+    check.
     """
-    rs = np.random.RandomState(seed)
     lo, hi = box
     n = len(radii)
     centers = np.zeros((n, 3))
     placed = np.zeros(n, dtype=bool)
     trace = []
     for k in range(n):
+        if k % chunk == 0:
+            ss = np.random.SeedSequence([seed, k // chunk])
+            rs = np.random.RandomState(int(ss.generate_state(1, np.uint32)[0]))
         r = radii[k]
         x = lo[0] + r + rs.random_sample() * (hi[0] - lo[0] - 2 * r)
         y = lo[1] + r + rs.random_sample() * (hi[1] - lo[1] - 2 * r)
@@ -143,6 +158,17 @@ def test_kernel_matches_slow_oracle(n, penalty, exponent):
     t_fast = t_fast[np.isfinite(t_fast)]
     assert len(t_slow) > 1
     np.testing.assert_allclose(t_fast, t_slow, rtol=1e-12, atol=1e-12)
+
+
+def test_kernel_matches_slow_oracle_across_chunks(monkeypatch):
+    # the generator is reseeded at every chunk boundary: 4 chunks of 30 against the oracle
+    monkeypatch.setattr(packing, "_CHUNK", 30)
+    radii = small_radii(120, 7)
+    box = np.array([[0.0, 0.0, 0.0], [1.2, 1.0, 1.2]])
+    c_fast, p_fast, _, _ = packing._deposit(radii, box, penalty=0.5, seed=99, **KNOBS)
+    c_slow, p_slow, _ = oracle_deposit(radii, box, penalty=0.5, seed=99, chunk=30, **KNOBS)
+    np.testing.assert_array_equal(p_fast, p_slow)
+    np.testing.assert_allclose(c_fast[p_fast], c_slow[p_slow], rtol=0, atol=1e-9)
 
 
 def test_potential_never_increases_during_descent():
@@ -373,7 +399,7 @@ def test_info_survives_save_load(tmp_path, p2000):
         (dict(box=-1.0), "box"),
         (dict(box=float("nan")), "box"),
         (dict(fill=0.0), "fill"),
-        (dict(n=400, fill=0.3, penalty=0.3), "fill"),  # far too small: still short after 4 repacks
+        (dict(n=400, fill=0.3, penalty=0.3, rng=0), "fill"),  # far too small: short after 4 repacks
         (dict(box=((0, 0), (1, 1), (2, 2))), "box"),
         (dict(box=((0, 0, 0), (1, 1, -1))), "box"),
         (dict(n=1), "box"),  # one particle sized to fill the box is wider than the box

@@ -7,7 +7,9 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -273,6 +275,47 @@ def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, mon
     run_scene(scene, out=cut, progress=False, resume=True)
     assert taken == list(range(6, total))  # resumed at the checkpoint of step 6, not at green
     assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
+
+
+def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypatch):
+    """Ctrl-C during the packing of a study: the packing checkpoint is kept, --resume continues
+    the packing from it, and the table is the one of an uninterrupted run, byte for byte."""
+    import voxsinter.study as study
+    from voxsinter import packing
+
+    scene = tmp_path / "lpr.toml"
+    scene.write_text(_LPR.replace('model = "lpr"', 'model = "isotropic"'))
+    monkeypatch.setattr(packing, "_CHUNK", 50)  # 250 particles: 5 chunks
+    monkeypatch.setattr(study, "PACK_CHECKPOINT_SECONDS", 1e9)
+    whole = run_scene(scene, out=tmp_path / "whole", progress=False)
+    looks = []
+
+    class CtrlCAtSecondChunk(threading.Event):
+        def is_set(self):
+            looks.append(1)
+            return len(looks) == 2 or super().is_set()
+
+    real = study._stop_on_first_ctrl_c
+
+    @contextmanager
+    def flag(say):
+        with real(say):
+            yield CtrlCAtSecondChunk()
+
+    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", flag)
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out=cut, progress=False)
+    ckpt = cut / "compacts" / "pack_checkpoint.npz"
+    with np.load(ckpt) as data:
+        assert json.loads(str(data["meta"]))["start"] == 100
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "interrupted"
+    assert not (cut / "results.csv").exists() or len(_rows(cut / "results.csv")) == 0
+    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", real)
+    resumed = run_scene(scene, out=cut, progress=False, resume=True)
+    assert resumed.manifest["status"] == "complete"
+    assert not ckpt.exists()
+    assert (cut / "results.csv").read_bytes() == (whole.out / "results.csv").read_bytes()
 
 
 _TIFF_SCENE = _SMALL.replace("vv = [0.70, 0.75, 0.80, 0.85, 0.90]", "vv = [0.70, 0.80]").replace(

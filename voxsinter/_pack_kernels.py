@@ -16,8 +16,9 @@ touch a sphere of radius <= R_max lies in the 3 x 3 x 3 block of cells around it
   of the heap" ever scans all particles: the cost per particle does not depend on n.
 
 Randomness comes only from numba's own generator (``np.random.random()``), which is a Mersenne
-Twister with the same stream as ``numpy.random.RandomState(seed).random_sample()``; it is seeded
-once per packing by :func:`seed` from the caller's numpy Generator. Per particle the stream is:
+Twister with the same stream as ``numpy.random.RandomState(seed).random_sample()``; the caller
+seeds it by :func:`seed` at the start of every chunk of particles
+(:func:`voxsinter.packing._chunk_seed`). Per particle the stream is:
 x, y (two draws), then the trial moves of the descent (three draws per candidate point of the
 rejection sampler of the unit ball).
 """

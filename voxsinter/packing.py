@@ -7,14 +7,17 @@ green density in the RVE, mean overlap, mean coordination and the particle count
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from voxsinter import _pack_kernels as _k
+from voxsinter._npz import json_default, read_json, read_npz, write_npz
 from voxsinter._progress import progress_bar
 from voxsinter._validate import as_float, as_int, as_rng, as_window
 from voxsinter.compact import Compact
@@ -27,8 +30,11 @@ __all__ = ["PackingStats", "pack", "packing_stats"]
 #: margin; a heap that still stops short triggers a repack with larger radii (see ``pack``).
 DEFAULT_FILL = 0.68
 
-# Particles deposited per kernel call (progress-bar granularity; results do not depend on it).
+# Particles deposited per kernel call. numba's generator is reseeded at the start of every chunk
+# (see _chunk_seed), so the packing depends on this number; a checkpoint records it.
 _CHUNK = 2000
+CHECKPOINT_FORMAT = "voxsinter.pack_checkpoint"
+CHECKPOINT_VERSION = 1
 # Pilot packings used to calibrate the penalty C for ``mean_overlap=``.
 _PILOT_N = 1500
 _CALIBRATION_TOL = 0.05
@@ -109,6 +115,24 @@ def _as_box(box) -> np.ndarray:
     return as_window(box, "box")
 
 
+def _chunk_seed(seed: int, k: int) -> int:
+    """Seed of numba's generator for chunk k of a deposition seeded with ``seed``.
+
+    Reseeding per chunk (rather than once) makes the generator's state at a chunk boundary a
+    function of (seed, k) alone: numba cannot hand its Mersenne Twister state back to Python, so
+    this is what lets a checkpoint taken between chunks resume bit for bit.
+    """
+    return int(np.random.SeedSequence([int(seed), int(k)]).generate_state(1, np.uint32)[0])
+
+
+def _grid(radii, box):
+    """(lo, hi, h, nc, rmax) of the deposition's cell grid (cells >= 2 R_max on every axis)."""
+    lo, hi = box[0].copy(), box[1].copy()
+    rmax = float(radii.max())
+    nc = np.maximum(np.floor((hi - lo) / (2.0 * rmax)).astype(np.int64), 1)
+    return lo, hi, (hi - lo) / nc, nc, rmax
+
+
 def _deposit(
     radii,
     box,
@@ -124,29 +148,37 @@ def _deposit(
     trace_k=-1,
     trace_len=0,
     desc="packing",
+    state=None,
+    on_chunk=None,
 ):
     """Run the kernels on radii already in deposition order.
+
+    ``state`` (the arrays an ``on_chunk`` call was given) continues a deposition from the chunk
+    it had reached; ``on_chunk(state)`` is called after every chunk with the whole state.
 
     Returns (centers (n, 3), placed (n,) bool, full (bool: some particle was skipped at the lid
     and the heap reaches the lid everywhere, see _heap_reaches_lid), trace).
     """
     n = len(radii)
-    lo, hi = box[0].copy(), box[1].copy()
-    size = hi - lo
-    rmax = float(radii.max())
-    nc = np.maximum(np.floor(size / (2.0 * rmax)).astype(np.int64), 1)
-    h = size / nc
-    head = np.full(int(np.prod(nc)), -1, dtype=np.int64)
-    nxt = np.full(n, -1, dtype=np.int64)
-    colmax = np.full(int(nc[0] * nc[1]), -1, dtype=np.int64)
-    centers = np.zeros((n, 3))
-    placed = np.zeros(n, dtype=np.bool_)
+    lo, hi, h, nc, rmax = _grid(radii, box)
+    if state is None:
+        state = {
+            "start": 0,
+            "centers": np.zeros((n, 3)),
+            "placed": np.zeros(n, dtype=np.bool_),
+            "head": np.full(int(np.prod(nc)), -1, dtype=np.int64),
+            "nxt": np.full(n, -1, dtype=np.int64),
+            "colmax": np.full(int(nc[0] * nc[1]), -1, dtype=np.int64),
+        }
+    centers, placed = state["centers"], state["placed"]
     cand = np.empty(n, dtype=np.int64)  # a list of placed spheres can never be longer
     trace = np.full(trace_len, np.nan)
-    _k.seed(seed)
+    first = int(state["start"])
     with progress_bar(total=n, desc=desc, enabled=progress, unit="particle") as bar:
-        for start in range(0, n, _CHUNK):
+        bar.update(first)
+        for start in range(first, n, _CHUNK):
             stop = min(n, start + _CHUNK)
+            _k.seed(_chunk_seed(seed, start // _CHUNK))
             status = _k.pack_chunk(
                 start,
                 stop,
@@ -161,9 +193,9 @@ def _deposit(
                 float(step0),
                 float(shrink),
                 float(min_step),
-                head,
-                nxt,
-                colmax,
+                state["head"],
+                state["nxt"],
+                state["colmax"],
                 h,
                 nc,
                 rmax,
@@ -174,6 +206,9 @@ def _deposit(
             if status != 0:  # pragma: no cover - buffers are sized so this cannot happen
                 raise RuntimeError(f"packing kernel failed with status {status}")
             bar.update(stop - start)
+            state["start"] = stop
+            if on_chunk is not None:
+                on_chunk(state)
     full = bool(placed.sum() < n) and _heap_reaches_lid(
         centers[placed], radii[placed], lo, hi, h, nc, rmax
     )
@@ -216,6 +251,10 @@ def pack(
     fill=DEFAULT_FILL,
     rng=None,
     progress=False,
+    checkpoint=None,
+    checkpoint_every=300.0,
+    resume=False,
+    _stop=None,
 ) -> Compact:
     """Pack log-normal spheres into a box by sequential deposition (MODEL.md section 2).
 
@@ -252,6 +291,17 @@ def pack(
         Source of randomness; the same seed gives the same packing.
     progress : bool
         Show a tqdm progress bar.
+    checkpoint : str or Path, optional
+        File (``.npz``) the deposition's whole state is written to, atomically, after the first
+        chunk of particles that ends ``checkpoint_every`` seconds after the last write (and, in
+        a study, on its first Ctrl-C). An interrupted call loses at most the work since the last
+        write. The file is removed once the compact is built.
+    checkpoint_every : float
+        Seconds of wall time between checkpoints, >= 0 (0: after every chunk of 2,000).
+    resume : bool
+        Continue from ``checkpoint`` when that file exists (else start afresh). The call must
+        repeat every argument of the interrupted one (a ValueError names the one that differs);
+        the result is bit-identical to that of an uninterrupted call.
 
     Returns
     -------
@@ -298,8 +348,10 @@ def pack(
     Neighbour search is local: placed spheres sit in a cell grid of cells >= 2 R_max wide, each
     column of cells keeps its highest occupied layer, so both the drop (a column search from the
     local heap height down) and the descent's neighbour list cost the same per particle at any
-    n. The whole deposition runs in numba (``voxsinter._pack_kernels``), whose own Mersenne
-    Twister is seeded from ``rng``: the same seed gives the same packing on any machine.
+    n. The whole deposition runs in numba (``voxsinter._pack_kernels``), in chunks of 2,000
+    particles; numba's own Mersenne Twister is reseeded at the start of every chunk from a seed
+    drawn from ``rng`` and the chunk's index (so a checkpoint between chunks resumes exactly):
+    the same seed gives the same packing on any machine.
 
     Examples
     --------
@@ -359,54 +411,84 @@ def pack(
         min_step=min_step,
     )
 
-    calibration = []
-    rescale = 1.0
+    every = as_float(checkpoint_every, "checkpoint_every", min_value=0.0)
+    ckpt = None
+    if checkpoint is not None:
+        request = dict(
+            n=n, cv=cv, mean_overlap=mean_overlap, penalty=penalty, box=box, fill=fill,
+            seeds=seeds, chunk=_CHUNK, **knobs,
+        )  # fmt: skip
+        ckpt = _PackCheckpoint(checkpoint, every, request, _stop)
+    saved = ckpt.load() if ckpt is not None and resume else None
+
     t_cal = time.perf_counter()
-    if mean_overlap is not None:
-        penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
-        # The pilot shows what density deposition reaches: shrink the radii so that the n balls
-        # hold only _FILL_MARGIN more than that, so few particles are skipped at the lid (the
-        # refill loop below grows them again should the heap fall short).
-        reached = fill * calibration[-1]["placed_volume"]
-        if reached * _FILL_MARGIN < fill:
-            rescale = (reached * _FILL_MARGIN / fill) ** (1.0 / 3.0)
-            radii, scale, penalty = radii * rescale, scale * rescale, penalty * rescale
-            fill = reached * _FILL_MARGIN
+    if saved is None:
+        calibration = []
+        rescale = 1.0
+        if mean_overlap is not None:
+            penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
+            # The pilot shows what density deposition reaches: shrink the radii so that the n
+            # balls hold only _FILL_MARGIN more than that, so few particles are skipped at the lid
+            # (the refill loop below grows them again should the heap fall short).
+            reached = fill * calibration[-1]["placed_volume"]
+            if reached * _FILL_MARGIN < fill:
+                rescale = (reached * _FILL_MARGIN / fill) ** (1.0 / 3.0)
+                radii, scale, penalty = radii * rescale, scale * rescale, penalty * rescale
+                fill = reached * _FILL_MARGIN
+        outer = dict(
+            penalty=penalty, fill=fill, scale=scale, rescale=rescale, calibration=calibration,
+            refills=[], corrections=[], attempt=0,
+        )  # fmt: skip
+        state = None
+    else:
+        outer, radii, state = saved
     t_dep = time.perf_counter()
 
-    refills, corrections = [], []
+    def on_chunk(dep_state):
+        if ckpt is not None:
+            ckpt.after_chunk(outer, radii, dep_state)
+
+    # refills: the heap fell short of the lid, repack with larger radii; corrections: the pilot's
+    # C missed on the real packing, one force-balance step on log C and repack
     while True:
-        for attempt in range(_MAX_REFILLS + 1):
-            centers, placed, full, _ = _deposit(
-                radii, box, penalty=penalty, seed=int(seeds[0]), progress=progress, **knobs
+        centers, placed, full, _ = _deposit(
+            radii, box, penalty=outer["penalty"], seed=int(seeds[0]), progress=progress,
+            state=state, on_chunk=on_chunk, **knobs,
+        )  # fmt: skip
+        state = None
+        if not full:
+            outer["refills"].append(
+                {"fill": outer["fill"], "penalty": outer["penalty"], "n_placed": int(placed.sum())}
             )
-            if full:
-                break
-            refills.append({"fill": fill, "penalty": penalty, "n_placed": int(placed.sum())})
-            if attempt == _MAX_REFILLS:
+            if outer["attempt"] == _MAX_REFILLS:
                 raise ValueError(
                     f"fill is too small: the heap did not reach the lid of the box after "
-                    f"{_MAX_REFILLS} repacks with larger radii (last fill {fill:.3g}); pass a "
-                    "larger fill="
+                    f"{_MAX_REFILLS} repacks with larger radii (last fill {outer['fill']:.3g}); "
+                    "pass a larger fill="
                 )
-            grow = _GROW_SIZED if rescale != 1.0 else _GROW
+            outer["attempt"] += 1
+            grow = _GROW_SIZED if outer["rescale"] != 1.0 else _GROW
             radii = radii * grow
-            fill *= grow**3
-            penalty *= grow  # C scales with the radius for the same overlap (force balance)
-            scale *= grow
+            outer["fill"] *= grow**3
+            outer["penalty"] *= grow  # C scales with the radius for the same overlap
+            outer["scale"] *= grow
             if 2.0 * radii.max() > size.min():
                 raise ValueError("box is smaller than the largest particle after growing the radii")
+            continue
         achieved = _mean_overlap_arrays(centers[placed], radii[placed])
         if (
             mean_overlap is None
-            or len(corrections) == _MAX_CORRECTIONS
+            or len(outer["corrections"]) == _MAX_CORRECTIONS
             or abs(achieved / mean_overlap - 1.0) <= _CORRECTION_TOL
             or not achieved > 0
         ):
             break
-        # the pilot's C missed on the real packing: one force-balance step on log C, repack
-        corrections.append({"penalty": penalty, "mean_overlap": achieved})
-        penalty *= (achieved / mean_overlap) ** max(exponent - 1.0, 0.25)
+        outer["corrections"].append({"penalty": outer["penalty"], "mean_overlap": achieved})
+        outer["penalty"] *= (achieved / mean_overlap) ** max(exponent - 1.0, 0.25)
+        outer["attempt"] = 0
+    penalty, fill, scale = outer["penalty"], outer["fill"], outer["scale"]
+    rescale, calibration = outer["rescale"], outer["calibration"]
+    refills, corrections = outer["refills"], outer["corrections"]
     compact = Compact(centers[placed], radii[placed], box=box)
     compact.info.update(
         method="sequential deposition, potential-function Monte Carlo (MODEL.md 2)",
@@ -428,9 +510,79 @@ def pack(
         seconds=time.perf_counter() - t_start,
         seconds_calibration=t_dep - t_cal,
         seconds_deposition=time.perf_counter() - t_dep,
+        resumed=saved is not None,
         **knobs,
     )
+    if ckpt is not None:
+        ckpt.remove()
     return compact
+
+
+class _PackCheckpoint:
+    """The checkpoint file of one :func:`pack` call: what the call was, where it had got to."""
+
+    def __init__(self, path, every, request, stop):
+        self.path = Path(path)
+        self.every = every
+        self.request = json.loads(json.dumps(request, default=json_default))
+        self.stop = stop  # an object with is_set() (a study's Ctrl-C flag) or None
+        self.last_save = time.monotonic()
+
+    def after_chunk(self, outer, radii, state):
+        """Save when due; on a pending stop request save and raise KeyboardInterrupt."""
+        stopping = self.stop is not None and self.stop.is_set()
+        if stopping or time.monotonic() - self.last_save >= self.every:
+            self.save(outer, radii, state)
+        if stopping:
+            raise KeyboardInterrupt
+
+    def save(self, outer, radii, state):
+        meta = {"request": self.request, "outer": outer, "start": int(state["start"])}
+        arrays = {k: state[k] for k in ("centers", "placed", "head", "nxt", "colmax")}
+        write_npz(
+            self.path,
+            CHECKPOINT_FORMAT,
+            CHECKPOINT_VERSION,
+            meta=json.dumps(meta, default=json_default),
+            radii=radii,
+            **arrays,
+        )
+        self.last_save = time.monotonic()
+
+    def load(self):
+        """(outer, radii, deposition state) saved in the file, or None when there is no file."""
+        if not self.path.exists():
+            return None
+        arr = read_npz(self.path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "packing checkpoint")
+        try:
+            meta = read_json(self.path, arr.pop("meta"), "packing checkpoint")
+            theirs, outer, start = meta["request"], meta["outer"], int(meta["start"])
+            radii = arr.pop("radii").astype(np.float64)
+            state = {k: np.ascontiguousarray(arr[k]) for k in ("centers", "head", "nxt", "colmax")}
+            state["placed"] = arr["placed"].astype(np.bool_)
+        except KeyError as exc:
+            raise ValueError(
+                f"{self.path} is not a readable voxsinter packing checkpoint file: {exc}"
+            ) from None
+        for k, mine in self.request.items():
+            if theirs.get(k) != mine:
+                said = (
+                    "rng (another random stream)"
+                    if k == "seeds"
+                    else (f"{k} ({theirs.get(k)!r}; this call: {mine!r})")
+                )
+                raise ValueError(
+                    f"checkpoint {self.path} was written by a pack() call with another {said}; "
+                    "give the same arguments to resume"
+                )
+        n = int(theirs["n"])
+        if radii.shape != (n,) or state["centers"].shape != (n, 3) or not 0 <= start <= n:
+            raise ValueError(f"{self.path} is not a readable voxsinter packing checkpoint file")
+        state["start"] = start
+        return outer, radii, state
+
+    def remove(self):
+        self.path.unlink(missing_ok=True)
 
 
 def _mean_overlap_arrays(centers, radii) -> float:

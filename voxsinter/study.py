@@ -46,6 +46,8 @@ __all__ = ["StudyResult", "run_scene"]
 MANIFEST_VERSION = 1
 #: Seconds of wall time between the checkpoints of an LPR run inside a study.
 LPR_CHECKPOINT_SECONDS = 120.0
+#: ... and between those of the packing (compacts/pack_checkpoint.npz, gone once packed).
+PACK_CHECKPOINT_SECONDS = 120.0
 # SAF range of the maps: above V_V ~ 0.75 nearly every cell has SAF > 0.6, and over the full
 # (0, 1) range the peak would sit in the top bins with no visible SAF moves.
 _SAF_RANGE = (0.6, 1.0)
@@ -309,6 +311,10 @@ class _Run:
                 self.say(
                     f"packing {pk['n']} particles (cv {pk['cv']}, overlap {pk['mean_overlap']})"
                 )
+                ckpt = path.parent / "pack_checkpoint.npz"
+                if self.resuming and ckpt.exists():
+                    self.say(f"resuming the packing from {ckpt}")
+                path.parent.mkdir(parents=True, exist_ok=True)
                 compact = vs.pack(
                     pk["n"],
                     cv=pk["cv"],
@@ -316,6 +322,10 @@ class _Run:
                     box=pk["box"],
                     rng=self.seeds["packing"],
                     progress=self.progress,
+                    checkpoint=ckpt,
+                    checkpoint_every=PACK_CHECKPOINT_SECONDS,
+                    resume=self.resuming,
+                    _stop=self.stop,  # the first Ctrl-C: checkpoint after the chunk under way
                 )
         if ag["n_voids"]:
             with self.timer("agglomeration"):

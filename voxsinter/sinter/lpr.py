@@ -40,10 +40,15 @@ Choices made here (MODEL.md leaves them open)
   about eps / spin_drag (direct) or tol / spin_drag (iterative solvers).
 
 The run stops when V_V^S in the RVE reaches ``until_vv``, after ``max_steps`` steps, when nothing
-moves any more, or when the outer boundary of the compact (the bounding box of the spheres)
-shrinks into the RVE (a :class:`LPRBoundaryWarning` is issued first, once the margin between the
-bounding box and the RVE has halved). The check is active only when the green compact's bounding
-box contains the RVE.
+moves any more, or when the outer surface of the compact comes within one mean particle radius
+of the RVE, where the RVE would begin to take in the looser surface layer. The outer surface on
+each of the six sides is the 1% quantile of the spheres' extents on that side (x_i - R_i on the
+low sides, x_i + R_i on the high ones): a few isolated particles left behind, or protruding ones,
+do not hold it out as the bounding box would. In the agglomerated 5,000-sphere run of
+benchmarks/bench_lpr_paths.py the V_V^S of the RVE [0.2, 1.2]^3 peaked at this margin and then
+fell from 0.909 to 0.82 while a window 0.2 further in went on densifying. A
+:class:`LPRBoundaryWarning` is issued first, halfway from the green margin to the stop. The check
+is active only when the green compact's surface is more than one mean radius from the RVE.
 """
 
 from __future__ import annotations
@@ -102,7 +107,11 @@ _V0_NAMES = ("constant", "size", "strain")
 
 
 class LPRBoundaryWarning(RuntimeWarning):
-    """The compact's outer boundary is about to shrink into the RVE (the run stops when it does)."""
+    """The compact's outer surface is nearing the RVE (the run stops one mean radius from it)."""
+
+
+# The compact's outer surface on each side: this quantile of the spheres' extents on that side.
+_SURFACE_QUANTILE = 0.01
 
 
 @dataclass(frozen=True, slots=True)
@@ -597,7 +606,8 @@ class LPRRun:
         The latest good state.
     status : str
         "running", "until_vv", "max_steps", "stalled" (nothing moves), "boundary" (the compact's
-        bounding box shrank into the RVE) or "error" (a solve failed; see ``error``).
+        outer surface came within one mean radius of the RVE) or "error" (a solve failed; see
+        ``error``).
     error : Exception or None
         The :class:`LPRSolveError` that stopped the run, if any.
     velocities : (n, 6) ndarray or None
@@ -638,7 +648,9 @@ class LPRRun:
         self._fixed = int(np.argmin(r2)) if n else -1
         self._L0 = self._rms(compact.centers)
         self._margin0 = self._margin(compact)
-        self._check_boundary = self._margin0 > 0
+        # stop one mean radius from the RVE: the surface layer is looser
+        self._stop_margin = float(np.mean(compact.radii)) if n else 0.0
+        self._check_boundary = self._margin0 > self._stop_margin
         self._current = self._record_state(compact, 0.0, None, 0, 0.0, 0.0, False)
         self.states = [self._current]
         self.history = [_history_row(self._current)]
@@ -659,10 +671,12 @@ class LPRRun:
 
     @staticmethod
     def _margin(compact):
+        """Distance from the RVE to the compact's outer surface (see the module notes)."""
         if compact.n == 0:
             return -np.inf
-        lo = np.min(compact.centers - compact.radii[:, None], axis=0)
-        hi = np.max(compact.centers + compact.radii[:, None], axis=0)
+        x, r = compact.centers, compact.radii[:, None]
+        lo = np.quantile(x - r, _SURFACE_QUANTILE, axis=0, method="lower")
+        hi = np.quantile(x + r, 1.0 - _SURFACE_QUANTILE, axis=0, method="higher")
         return float(min(np.min(compact.rve[0] - lo), np.min(hi - compact.rve[1])))
 
     def _record_state(self, compact, dt, info, ncont, tc, ta, rebuilt):
@@ -765,13 +779,14 @@ class LPRRun:
             self.states.append(state)
         if self._check_boundary:
             margin = self._margin(new)
-            if margin < 0:
+            if margin < self._stop_margin:
                 self.status = "boundary"
-            elif margin < 0.5 * self._margin0 and not self._warned:
+            elif margin < 0.5 * (self._margin0 + self._stop_margin) and not self._warned:
                 self._warned = True
                 warnings.warn(
-                    f"LPR step {self._step}: the compact's bounding box is {margin:.3g} from the "
-                    f"RVE (half its green margin); the run stops when it enters the RVE",
+                    f"LPR step {self._step}: the compact's outer surface is {margin:.3g} from "
+                    f"the RVE (green: {self._margin0:.3g}); the run stops at one mean radius "
+                    f"({self._stop_margin:.3g})",
                     LPRBoundaryWarning,
                     stacklevel=3,
                 )

@@ -1,0 +1,128 @@
+"""Checkpoints inside one pack() call: interrupt (Ctrl-C flag, SIGKILL), resume, refusals."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import voxsinter as vs
+from voxsinter import packing
+
+ROOT = Path(__file__).resolve().parents[1]
+CHUNK = 100  # small chunks so that a 700-particle packing has several boundaries
+KW = dict(cv=0.3, mean_overlap=0.02, box=1.0, rng=5)
+N = 700
+
+
+class StopAfter:
+    """A stop flag (like a study's Ctrl-C event) that turns on at its k-th look."""
+
+    def __init__(self, k):
+        self.k, self.calls = k, 0
+
+    def is_set(self):
+        self.calls += 1
+        return self.calls >= self.k
+
+
+@pytest.fixture(autouse=True)
+def small_chunks(monkeypatch):
+    monkeypatch.setattr(packing, "_CHUNK", CHUNK)
+
+
+def checkpoint_start(path):
+    """How many particles the checkpoint in ``path`` had dealt with."""
+    with np.load(path) as data:
+        return json.loads(str(data["meta"]))["start"]
+
+
+def test_stop_between_chunks_then_resume_is_bit_identical(tmp_path):
+    path = tmp_path / "pack.npz"
+    with pytest.raises(KeyboardInterrupt):
+        vs.pack(N, checkpoint=path, checkpoint_every=1e9, _stop=StopAfter(3), **KW)
+    assert checkpoint_start(path) == 3 * CHUNK  # saved on the stop, not before (every=1e9)
+    resumed = vs.pack(N, checkpoint=path, resume=True, **KW)
+    whole = vs.pack(N, **KW)
+    np.testing.assert_array_equal(resumed.centers, whole.centers)
+    np.testing.assert_array_equal(resumed.radii, whole.radii)
+    assert resumed.info["penalty"] == whole.info["penalty"]
+    assert resumed.info["calibration"] == whole.info["calibration"]  # not redone, but kept
+    assert resumed.info["resumed"] and not whole.info["resumed"]
+    assert not path.exists()  # removed once the compact is built
+
+
+def test_resume_without_a_checkpoint_starts_afresh(tmp_path):
+    path = tmp_path / "none.npz"
+    a = vs.pack(N, checkpoint=path, resume=True, **KW)
+    b = vs.pack(N, **KW)
+    np.testing.assert_array_equal(a.centers, b.centers)
+    assert not a.info["resumed"] and not path.exists()
+
+
+_CHILD = textwrap.dedent(
+    """
+    import os, signal, sys
+    sys.path.insert(0, {root!r})
+    import voxsinter as vs
+    from voxsinter import packing
+    packing._CHUNK = {chunk}
+    save = packing._PackCheckpoint.save
+
+    def save_then_die(self, outer, radii, state):
+        save(self, outer, radii, state)
+        if state["start"] == 4 * {chunk}:
+            os.kill(os.getpid(), signal.SIGKILL)  # a crash right after a checkpoint
+
+    packing._PackCheckpoint.save = save_then_die
+    vs.pack({n}, checkpoint={path!r}, checkpoint_every=0.0, **{kw!r})
+    """
+)
+
+
+def test_sigkill_mid_packing_then_resume_matches_an_uninterrupted_run(tmp_path):
+    path = tmp_path / "pack.npz"
+    code = _CHILD.format(root=str(ROOT), chunk=CHUNK, n=N, path=str(path), kw=KW)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, timeout=300, check=False)
+    assert proc.returncode == -signal.SIGKILL
+    assert checkpoint_start(path) == 4 * CHUNK
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".tmp.npz")]
+    resumed = vs.pack(N, checkpoint=path, resume=True, **KW)
+    whole = vs.pack(N, **KW)
+    np.testing.assert_array_equal(resumed.centers, whole.centers)
+    np.testing.assert_array_equal(resumed.radii, whole.radii)
+
+
+def test_resume_refuses_another_call_and_bad_files(tmp_path):
+    path = tmp_path / "pack.npz"
+    with pytest.raises(KeyboardInterrupt):
+        vs.pack(N, checkpoint=path, _stop=StopAfter(2), **KW)
+    with pytest.raises(ValueError, match="another cv"):
+        vs.pack(N, checkpoint=path, resume=True, **{**KW, "cv": 0.2})
+    with pytest.raises(ValueError, match="another rng"):
+        vs.pack(N, checkpoint=path, resume=True, **{**KW, "rng": 6})
+    with pytest.raises(ValueError, match="another n"):
+        vs.pack(N + 1, checkpoint=path, resume=True, **KW)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(ValueError, match="not a readable voxsinter packing checkpoint"):
+        vs.pack(N, checkpoint=bad, resume=True, **KW)
+    foreign = vs.Compact([[0.5, 0.5, 0.5]], [0.1]).save(tmp_path / "compact.npz")
+    with pytest.raises(ValueError, match=r"format 'voxsinter\.compact'"):
+        vs.pack(N, checkpoint=foreign, resume=True, **KW)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["format_version"] = np.int64(packing.CHECKPOINT_VERSION + 1)
+    newer = tmp_path / "newer.npz"
+    np.savez(newer, **arrays)
+    with pytest.raises(ValueError, match="packing checkpoint format version 2"):
+        vs.pack(N, checkpoint=newer, resume=True, **KW)
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        vs.pack(N, checkpoint=path, checkpoint_every=-1.0, **KW)
