@@ -198,11 +198,13 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
 
     # ---- isotropic paths, and their realisation spread --------------------------------------
     iso = {}
+    iso_seed = {}
     sigma = {}
     for kind in ("plain", "agglomerated"):
         at = []
         for seed in seeds:
             vv, sss = _iso_path(green[(kind, seed)], until)
+            iso_seed[(kind, seed)] = (vv, sss)
             if seed == seeds[0]:
                 iso[kind] = (vv, sss)
                 keep(f"isotropic, {kind}", vv, sss)
@@ -233,7 +235,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
         for mu_t in MU_TS:
             c = green[(kind, seeds[0])]
             label = f"LPR {kind}, mu_t={mu_t:g}"
-            if reanalyse:
+            if label in previous:
                 vv, sss = previous[label]
             else:
                 vv, sss, sec, steps, status, solve = _lpr_path(c, mu_t, until, MAX_MOVE)
@@ -250,8 +252,65 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
                     )
                 )
                 rows.append(dict(name=f"{label}: of which velocity solves", value=solve, unit="s"))
+            previous[label] = (vv, sss)  # the paired section below reuses it
             keep(label, vv, sss)
             _compare(rows, label, vv, sss, iso[kind], sigma[kind], grid)
+
+    # ---- paired differences over seeds ------------------------------------------------------
+    # The seed-to-seed spread of a path is mostly common to LPR and isotropic sintering of the
+    # same compact (the same voids, the same contacts): the error bar of the departure is the
+    # spread of the paired difference LPR - iso over seeds (mu_t = MU_TS[0]).
+    for kind in ("plain", "agglomerated"):
+        diffs = []
+        for seed in seeds:
+            label = f"LPR {kind}, mu_t={MU_TS[0]:g}" + (
+                f", seed {seed}" if seed != seeds[0] else ""
+            )
+            if label in previous:
+                vv, sss = previous[label]
+            else:
+                vv, sss, sec, steps, status, _ = _lpr_path(green[(kind, seed)], MU_TS[0], until,
+                                                           MAX_MOVE)  # fmt: skip
+                rows.append(
+                    dict(
+                        name=f"{label}: green to {until:g} ({green[(kind, seed)].n} spheres, "
+                        f"{steps} steps, {status})",
+                        value=sec,
+                        unit="s",
+                    )
+                )
+            if seed != seeds[0]:
+                keep(label, vv, sss)
+            on = grid <= float(np.max(vv)) + 1e-9
+            d = np.full(len(grid), np.nan)
+            d[on] = _at(vv, sss, grid[on]) - _at(*iso_seed[(kind, seed)], grid[on])
+            diffs.append(d)
+        diffs = np.array(diffs)
+        mean = diffs.mean(axis=0)
+        sd = diffs.std(axis=0, ddof=1)
+        t = mean / np.maximum(sd / np.sqrt(len(seeds)), 1e-12)
+        for g, m, e, tg in zip(grid, mean, sd, t):
+            curves.append({"path": f"paired LPR - iso mean, {kind}", "vv": g, "sss": m})
+            curves.append({"path": f"paired LPR - iso seed std, {kind}", "vv": g, "sss": e})
+            rows.append(
+                dict(
+                    name=f"paired {kind}, mu_t={MU_TS[0]:g}: Sbar_SS(LPR) - Sbar_SS(iso) at "
+                    f"V_V^S {g:.2f}, mean of {len(seeds)} seeds (std {e:.2g}, t {tg:.1f})",
+                    value=float(m),
+                    unit="",
+                    sigma=float(tg),
+                    summary=bool(np.isclose(g, 0.8) or np.isclose(g, grid[-1])),
+                )
+            )
+        k = int(np.nanargmax(np.abs(t)))
+        rows.append(
+            dict(
+                name=f"paired {kind}, mu_t={MU_TS[0]:g}: largest |t| of the mean difference "
+                f"({mean[k]:+.4f} at V_V^S {grid[k]:.2f}, {len(seeds)} seeds)",
+                value=float(abs(t[k])),
+                unit="t",
+            )
+        )
 
     # ---- step-size check --------------------------------------------------------------------
     if reanalyse:
@@ -273,7 +332,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
         )
 
     write_csv(f"lpr_paths_curves{sfx}", curves)
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [3, 2]})
     styles = {
         "isotropic, plain": ("k", "-"),
         "isotropic, agglomerated": ("k", "--"),
@@ -304,6 +363,21 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
+    for kind, col in (("plain", "tab:blue"), ("agglomerated", "tab:red")):
+        m = np.array([r["sss"] for r in curves if r["path"] == f"paired LPR - iso mean, {kind}"])
+        e = np.array(
+            [r["sss"] for r in curves if r["path"] == f"paired LPR - iso seed std, {kind}"]
+        )
+        ax2.errorbar(grid, m, yerr=e, color=col, marker="o", capsize=3, label=kind)
+    ax2.axhline(0.0, color="k", lw=0.8)
+    ax2.set_xlabel("V_V^S (RVE)")
+    ax2.set_ylabel("Sbar_SS(LPR) - Sbar_SS(isotropic), same compact")
+    ax2.set_title(
+        f"paired departure, mu_t = {MU_TS[0]:g}: mean and std over {len(seeds)} seeds",
+        fontsize=10,
+    )
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(RESULTS / f"lpr_paths{sfx}.png", dpi=130)
     plt.close(fig)

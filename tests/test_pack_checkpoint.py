@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -126,3 +127,32 @@ def test_resume_refuses_another_call_and_bad_files(tmp_path):
         vs.pack(N, checkpoint=newer, resume=True, **KW)
     with pytest.raises(ValueError, match="checkpoint_every"):
         vs.pack(N, checkpoint=path, checkpoint_every=-1.0, **KW)
+
+
+def test_external_sigkill_at_any_moment_then_resume(tmp_path, monkeypatch):
+    """A kill from outside, landing wherever the child happens to be (inside a kernel, in the
+    middle of a checkpoint write): the file on disk is the last complete checkpoint and the
+    resumed packing equals an uninterrupted one. Real chunk size, 12,000 particles (6 chunks)."""
+    monkeypatch.setattr(packing, "_CHUNK", 2000)
+    path = tmp_path / "pack.npz"
+    kw = dict(cv=0.24, box=1.2, rng=11)
+    code = (
+        f"import sys; sys.path.insert(0, {str(ROOT)!r}); import voxsinter as vs; "
+        f"vs.pack(12000, checkpoint={str(path)!r}, checkpoint_every=0.0, **{kw!r})"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path)
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None and not path.exists():
+        time.sleep(0.01)
+    time.sleep(0.3)  # somewhere in the next chunks
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the packing finished before it could be killed")
+    start = checkpoint_start(path)
+    assert 0 < start < 12000 and start % 2000 == 0
+    resumed = vs.pack(12000, checkpoint=path, resume=True, **kw)
+    whole = vs.pack(12000, **kw)
+    assert resumed.info["resumed"]
+    np.testing.assert_array_equal(resumed.centers, whole.centers)
+    np.testing.assert_array_equal(resumed.radii, whole.radii)

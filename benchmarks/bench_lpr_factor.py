@@ -1,0 +1,233 @@
+"""Benchmark: the anatomy of the LPR direct solve (why 100,000 particles miss 15 s per step).
+
+    python benchmarks/bench_lpr_factor.py [--quick]
+
+For green compacts of n = 1,000 to 100,000 particles (``vs.pack``; quick mode: 1,000 and
+10,000) it builds the LPR system K of one step (mu_n 0.1, mu_t 0.01, v0 "size", as
+bench_lpr.py) and factors it with MKL PARDISO, with the iparm settings of the solver
+(:class:`voxsinter.sinter._lpr_assembly.Factor`), one phase at a time:
+
+* analysis (phase 11: METIS ordering and symbolic factorisation), timed;
+* numeric factorisation (phase 22), timed twice: the second reuses the analysis, which is
+  what a solver that kept the ordering between steps of a fixed contact list would pay;
+* one solve (phase 33);
+* PARDISO's own report of the factor: its non-zeros (iparm 18) and the floating-point
+  operations of the numeric factorisation (iparm 19).
+
+The machine's dense rate (float64 matrix product of two 4,000 x 4,000 matrices on every core,
+numpy's BLAS) bounds what any supernodal factorisation can reach: flops / rate is a floor for
+the factorisation time whatever the solver library. The exponents of flops and of nnz(L) in n
+are fitted over the sizes run.
+
+Writes benchmarks/results/lpr_factor.csv (``_quick`` in quick mode) and lpr_factor.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MKL_NUM_THREADS", str(os.cpu_count()))
+os.environ.setdefault("OPENBLAS_NUM_THREADS", str(os.cpu_count()))
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+if str(HERE.parent) not in sys.path:
+    sys.path.insert(0, str(HERE.parent))
+
+from benchmarks._common import RESULTS, print_rows, tiny, write_csv  # noqa: E402
+
+TARGET_100K = 15.0  # s per step (issue 6)
+
+
+def dense_rate(size=4000, repeats=3) -> float:
+    """Float64 GFLOP/s of a dense matrix product (2 size^3 flops), best of ``repeats``."""
+    rng = np.random.default_rng(0)
+    a, b = rng.random((size, size)), rng.random((size, size))
+    a @ b  # warm-up: thread pool start
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - t0)
+    return 2.0 * size**3 / best / 1e9
+
+
+def lpr_system(n):
+    """(K, b, particles) of one LPR step on a packing of about n particles."""
+    import voxsinter as vs
+    from voxsinter.contacts import find_contacts
+    from voxsinter.sinter import lpr as L
+
+    c = vs.pack(n, rng=0)
+    prob = L._Problem(
+        mu_n=0.1,
+        mu_t=0.01,
+        v0="size",
+        rate=1.0,
+        weight="area",
+        solver="pardiso",
+        tol=1e-10,
+        spin_drag=1e-8,
+        center=c.rve.mean(axis=0),
+    )
+    cap = {}
+    orig = L.solve
+
+    def grab(K, b, **kw):
+        cap["K"], cap["b"] = K, b
+        return orig(K, b, **kw)
+
+    L.solve = grab
+    try:
+        cc = find_contacts(c.centers, c.radii, skin=0.25 * float(np.median(c.radii)))
+        prob.velocities(c.centers, c.radii, cc.i, cc.j)
+    finally:
+        L.solve = orig
+    return cap["K"], cap["b"], c.n
+
+
+def anatomy(K, b) -> dict:
+    """Seconds of the PARDISO phases and its report of the factor, on K (upper triangle)."""
+    import pypardiso
+    import scipy.sparse as sp
+
+    A = sp.triu(K.tocsr(), format="csr")
+    A.sort_indices()
+    rhs = np.asfortranarray(b.reshape(-1, 1))
+    out = {}
+
+    def solver(vbsr):
+        s = pypardiso.PyPardisoSolver(mtype=2)
+        for k, v in ((1, 1), (2, 2), (10, 8), (11, 0), (13, 0), (21, 1), (37, vbsr)):
+            s.set_iparm(k, v)
+        s.set_iparm(18, -1)  # report nnz(L)
+        s.set_iparm(19, -1)  # report the factorisation's MFLOP
+        return s
+
+    def release(s):
+        s.set_phase(-1)
+        s._call_pardiso(A, rhs)
+
+    # the counts: with the 6 x 6 variable-block kernels (iparm 37) PARDISO reports them in
+    # blocks, so they come from a scalar analysis of the same matrix
+    s = solver(0)
+    s.set_phase(11)
+    s._call_pardiso(A, rhs)
+    out["mflop"], out["nnz_L"] = float(s.get_iparm(19)), float(s.get_iparm(18))
+    release(s)
+    s = solver(-80)  # as Factor
+    for phase, key in ((11, "analysis_s"), (22, "factor_s"), (22, "refactor_s"), (33, "solve_s")):
+        s.set_phase(phase)
+        t0 = time.perf_counter()
+        x = s._call_pardiso(A, rhs)
+        out[key] = time.perf_counter() - t0
+    out["peak_memory_gb"] = max(s.get_iparm(15), s.get_iparm(16) + s.get_iparm(17)) / 1024**2
+    release(s)
+    out["residual"] = float(np.linalg.norm(K @ x.ravel() - b) / np.linalg.norm(b))
+    out["n_unknowns"] = A.shape[0]
+    out["nnz_K"] = K.nnz
+    return out
+
+
+def fit_exponent(n, y) -> float:
+    return float(np.polyfit(np.log(n), np.log(y), 1)[0])
+
+
+def main(quick: bool = False) -> list[dict]:
+    import importlib.util
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sfx = "_quick" if quick else ""
+    rows: list[dict] = []
+    if importlib.util.find_spec("pypardiso") is None:
+        rows.append(dict(name="pypardiso not installed: nothing measured", value=0, unit=""))
+        write_csv(f"lpr_factor{sfx}", rows)
+        print_rows(rows)
+        return rows
+    sizes = (
+        (300, 1000)
+        if tiny()
+        else ((1000, 10_000) if quick else (1000, 3000, 10_000, 30_000, 100_000))
+    )
+    rate = dense_rate(1500 if tiny() else 4000)
+    rows.append(dict(name="dense float64 matrix product, all cores", value=rate, unit="GFLOP/s"))
+    got = []
+    for n_req in sizes:
+        K, b, n = lpr_system(n_req)
+        a = anatomy(K, b)
+        got.append((n, a))
+        flop = a["mflop"] * 1e6
+        p = f"{n} particles"
+        rows += [
+            dict(name=f"{p}: analysis (ordering + symbolic)", value=a["analysis_s"], unit="s"),
+            dict(name=f"{p}: numeric factorisation", value=a["factor_s"], unit="s"),
+            dict(name=f"{p}: numeric factorisation, analysis reused", value=a["refactor_s"],
+                 unit="s"),
+            dict(name=f"{p}: solve (phase 33)", value=a["solve_s"], unit="s"),
+            dict(name=f"{p}: factorisation flops (PARDISO iparm 19)", value=flop, unit="flop"),
+            dict(name=f"{p}: factor rate", value=flop / a["factor_s"] / 1e9, unit="GFLOP/s"),
+            dict(name=f"{p}: factorisation floor at the dense rate", value=flop / rate / 1e9,
+                 unit="s"),
+            dict(name=f"{p}: nnz(L) per unknown", value=a["nnz_L"] / a["n_unknowns"], unit=""),
+            dict(name=f"{p}: PARDISO peak memory", value=a["peak_memory_gb"], unit="GB"),
+            dict(name=f"{p}: nnz(K) per unknown", value=a["nnz_K"] / a["n_unknowns"], unit=""),
+            dict(name=f"{p}: relative residual, no refinement", value=a["residual"], unit=""),
+        ]  # fmt: skip
+        del K, b
+    ns = np.array([n for n, _ in got], dtype=float)
+    flops = np.array([a["mflop"] * 1e6 for _, a in got])
+    nnzl = np.array([a["nnz_L"] for _, a in got])
+    rows += [
+        dict(name="exponent of factorisation flops in n", value=fit_exponent(ns, flops), unit=""),
+        dict(name="exponent of nnz(L) in n", value=fit_exponent(ns, nnzl), unit=""),
+    ]
+    if not quick and not tiny():
+        n, a = got[-1]
+        floor = a["mflop"] * 1e6 / rate / 1e9
+        rows.append(
+            dict(
+                name=f"{n} particles: factorisation floor at the dense rate (any supernodal code)",
+                value=floor,
+                unit="s",
+                target=f"< {TARGET_100K:g} s per step",
+                passed=bool(floor < TARGET_100K),
+            )
+        )
+    write_csv(f"lpr_factor{sfx}", rows)
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for key, lab in (("analysis_s", "analysis"), ("factor_s", "numeric factorisation"),
+                     ("solve_s", "solve")):  # fmt: skip
+        ax[0].loglog(ns, [a[key] for _, a in got], "o-", label=lab)
+    ax[0].loglog(ns, flops / rate / 1e9, "k--", label="flops / dense rate (floor)")
+    ax[0].axhline(TARGET_100K, color="r", lw=0.8, ls=":", label="15 s target at 100,000")
+    ax[0].set_xlabel("particles")
+    ax[0].set_ylabel("seconds")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3, which="both")
+    ax[1].loglog(ns, flops, "o-", label="factorisation flops")
+    ax[1].loglog(ns, nnzl, "s-", label="nnz(L)")
+    ax[1].set_xlabel("particles")
+    ax[1].legend(fontsize=8)
+    ax[1].grid(alpha=0.3, which="both")
+    fig.suptitle(f"LPR system, MKL PARDISO on this machine (dense rate {rate:.0f} GFLOP/s)")
+    fig.tight_layout()
+    fig.savefig(RESULTS / f"lpr_factor{sfx}.png", dpi=120)
+    plt.close(fig)
+    print_rows(rows)
+    return rows
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1,000 and 10,000 particles")
+    main(quick=ap.parse_args().quick)
