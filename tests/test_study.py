@@ -277,6 +277,14 @@ def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, mon
     assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
 
 
+def test_lpr_study_that_stops_short_says_why(tmp_path):
+    scene = tmp_path / "short.toml"
+    scene.write_text(_LPR.replace("max_move = 0.05", "max_move = 0.05\nmax_steps = 2"))
+    with pytest.raises(RuntimeError, match=r"0\.64: sintering\.max_steps = 2 steps were not"):
+        run_scene(scene, out=tmp_path / "run", progress=False)
+    assert json.loads((tmp_path / "run" / "manifest.json").read_text())["status"] == "failed"
+
+
 def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypatch):
     """Ctrl-C during the packing of a study: the packing checkpoint is kept, --resume continues
     the packing from it, and the table is the one of an uninterrupted run, byte for byte."""

@@ -207,6 +207,7 @@ class _Run:
         self.manifest: dict = {}
         self.stop = threading.Event()  # set by Ctrl-C: stop after the step under way
         self.resuming = False
+        self._lpr_stop = ""  # why an LPR run ended before its last target
 
     # ---- bookkeeping ------------------------------------------------------------------
     def _write_manifest(self, status: str, **extra):
@@ -381,7 +382,9 @@ class _Run:
                     if not lpr_states:
                         self._run_lpr(green, targets, lpr_states)
                     if k not in lpr_states:
-                        raise RuntimeError(f"LPR stopped before reaching V_V^S = {targets[k]}")
+                        raise RuntimeError(
+                            f"LPR stopped before reaching V_V^S = {targets[k]}: {self._lpr_stop}"
+                        )
                     return lpr_states[k]
 
                 return thunk
@@ -446,6 +449,12 @@ class _Run:
                 if self.stop.is_set():  # Ctrl-C: keep the run for --resume
                     run.save_checkpoint(ckpt)
                     raise KeyboardInterrupt
+        self._lpr_stop = {
+            "boundary": "the compact's outer surface came within a particle radius of the RVE "
+            "(give packing.box a wider margin around the RVE, or lower the targets)",
+            "max_steps": f"sintering.max_steps = {sn['max_steps']} steps were not enough",
+            "stalled": "nothing moves any more",
+        }.get(run.status, f"status {run.status!r}")
 
     def _reload_step(self, spec):
         """A step completed before an interruption: reuse its maps for the peak path."""
