@@ -125,6 +125,12 @@ def test_resume_refuses_another_call_and_bad_files(tmp_path):
     np.savez(newer, **arrays)
     with pytest.raises(ValueError, match="packing checkpoint format version 2"):
         vs.pack(N, checkpoint=newer, resume=True, **KW)
+    arrays["format_version"] = np.int64(packing.CHECKPOINT_VERSION)
+    arrays["head"] = arrays["head"][:-1]  # a kernel would read past its end
+    cut = tmp_path / "cut.npz"
+    np.savez(cut, **arrays)
+    with pytest.raises(ValueError, match="do not fit the packing"):
+        vs.pack(N, checkpoint=cut, resume=True, **KW)
     with pytest.raises(ValueError, match="checkpoint_every"):
         vs.pack(N, checkpoint=path, checkpoint_every=-1.0, **KW)
 

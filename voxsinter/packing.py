@@ -557,9 +557,11 @@ class _PackCheckpoint:
         try:
             meta = read_json(self.path, arr.pop("meta"), "packing checkpoint")
             theirs, outer, start = meta["request"], meta["outer"], int(meta["start"])
-            radii = arr.pop("radii").astype(np.float64)
-            state = {k: np.ascontiguousarray(arr[k]) for k in ("centers", "head", "nxt", "colmax")}
-            state["placed"] = arr["placed"].astype(np.bool_)
+            radii = np.ascontiguousarray(arr["radii"], dtype=np.float64)
+            state = {"centers": np.ascontiguousarray(arr["centers"], dtype=np.float64)}
+            for k in ("head", "nxt", "colmax"):
+                state[k] = np.ascontiguousarray(arr[k], dtype=np.int64)
+            state["placed"] = np.ascontiguousarray(arr["placed"], dtype=np.bool_)
         except KeyError as exc:
             raise ValueError(
                 f"{self.path} is not a readable voxsinter packing checkpoint file: {exc}"
@@ -575,9 +577,24 @@ class _PackCheckpoint:
                     f"checkpoint {self.path} was written by a pack() call with another {said}; "
                     "give the same arguments to resume"
                 )
-        n = int(theirs["n"])
-        if radii.shape != (n,) or state["centers"].shape != (n, 3) or not 0 <= start <= n:
-            raise ValueError(f"{self.path} is not a readable voxsinter packing checkpoint file")
+        # the kernels index these arrays unchecked: their sizes must be the grid's
+        n, box = int(theirs["n"]), np.asarray(theirs["box"], dtype=np.float64)
+        ok = radii.shape == (n,) and bool(np.all(radii > 0)) and 0 <= start <= n
+        if ok:
+            nc = _grid(radii, box)[3]
+            ok = (
+                state["centers"].shape == (n, 3)
+                and state["placed"].shape == (n,)
+                and state["nxt"].shape == (n,)
+                and state["head"].shape == (int(np.prod(nc)),)
+                and state["colmax"].shape == (int(nc[0] * nc[1]),)
+                and (start % int(theirs["chunk"]) == 0 or start == n)
+            )
+        if not ok:
+            raise ValueError(
+                f"{self.path} is not a readable voxsinter packing checkpoint file (its arrays do "
+                "not fit the packing it names)"
+            )
         state["start"] = start
         return outer, radii, state
 
