@@ -119,9 +119,8 @@ def time_step(compact, solver, repeats):
     return float(np.median(tc)), float(np.median(ta)), float(np.median(ts)), sols[-1]
 
 
-def dense_lu_seconds(compact, repeats=1):
-    import scipy.linalg as sla
-
+def lpr_system(compact):
+    """(K, b): the sparse system of one LPR velocity solve on ``compact`` (default parameters)."""
     from voxsinter.sinter import lpr as L
 
     cap = {}
@@ -136,12 +135,19 @@ def dense_lu_seconds(compact, repeats=1):
         L.lpr_velocities(compact, solver="direct")
     finally:
         L.solve = orig
-    A = cap["K"].toarray()
+    return cap["K"], cap["b"]
+
+
+def dense_lu_seconds(compact, repeats=1):
+    import scipy.linalg as sla
+
+    K, b = lpr_system(compact)
+    A = K.toarray()
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         lu = sla.lu_factor(A, check_finite=False)
-        sla.lu_solve(lu, cap["b"], check_finite=False)
+        sla.lu_solve(lu, b, check_finite=False)
         times.append(time.perf_counter() - t0)
     return float(np.median(times)), A.nbytes
 

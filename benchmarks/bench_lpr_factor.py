@@ -3,8 +3,8 @@
     python benchmarks/bench_lpr_factor.py [--quick]
 
 For green compacts of n = 1,000 to 100,000 particles (``vs.pack``; quick mode: 1,000 and
-10,000) it builds the LPR system K of one step (mu_n 0.1, mu_t 0.01, v0 "size", as
-bench_lpr.py) and factors it with MKL PARDISO, with the iparm settings of the solver
+10,000) it builds the LPR system K of one step (the defaults of ``lpr_velocities``: mu_n 0.1,
+mu_t 0.01, v0 "size") and factors it with MKL PARDISO, with the iparm settings of the solver
 (:class:`voxsinter.sinter._lpr_assembly.Factor`), one phase at a time:
 
 * analysis (phase 11: METIS ordering and symbolic factorisation), timed;
@@ -26,12 +26,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 os.environ.setdefault("MKL_NUM_THREADS", str(os.cpu_count()))
-os.environ.setdefault("OPENBLAS_NUM_THREADS", str(os.cpu_count()))
 
 import numpy as np
 
@@ -40,55 +40,49 @@ if str(HERE.parent) not in sys.path:
     sys.path.insert(0, str(HERE.parent))
 
 from benchmarks._common import RESULTS, print_rows, tiny, write_csv  # noqa: E402
+from benchmarks.bench_lpr import lpr_system  # noqa: E402
 
 TARGET_100K = 15.0  # s per step (issue 6)
 
 
-def dense_rate(size=4000, repeats=3) -> float:
-    """Float64 GFLOP/s of a dense matrix product (2 size^3 flops), best of ``repeats``."""
-    rng = np.random.default_rng(0)
-    a, b = rng.random((size, size)), rng.random((size, size))
-    a @ b  # warm-up: thread pool start
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        a @ b
-        best = min(best, time.perf_counter() - t0)
-    return 2.0 * size**3 / best / 1e9
+_DENSE_RATE = """
+import time, numpy as np
+size, repeats = {size}, 3
+rng = np.random.default_rng(0)
+a, b = rng.random((size, size)), rng.random((size, size))
+a @ b
+best = float("inf")
+for _ in range(repeats):
+    t0 = time.perf_counter()
+    a @ b
+    best = min(best, time.perf_counter() - t0)
+print(2.0 * size**3 / best / 1e9)
+"""
 
 
-def lpr_system(n):
+def dense_rate(size=4000) -> float:
+    """Float64 GFLOP/s of a dense matrix product (2 size^3 flops, best of 3) on every core.
+
+    Run in a fresh interpreter: the BLAS thread count is fixed when numpy is first imported,
+    and other benchmark scripts of the suite pin it to one thread.
+    """
+    env = dict(
+        os.environ, OPENBLAS_NUM_THREADS=str(os.cpu_count()), OMP_NUM_THREADS=str(os.cpu_count())
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", _DENSE_RATE.format(size=size)],
+        env=env, capture_output=True, text=True, check=True, timeout=600,
+    )  # fmt: skip
+    return float(out.stdout.strip())
+
+
+def system_for(n):
     """(K, b, particles) of one LPR step on a packing of about n particles."""
     import voxsinter as vs
-    from voxsinter.contacts import find_contacts
-    from voxsinter.sinter import lpr as L
 
     c = vs.pack(n, rng=0)
-    prob = L._Problem(
-        mu_n=0.1,
-        mu_t=0.01,
-        v0="size",
-        rate=1.0,
-        weight="area",
-        solver="pardiso",
-        tol=1e-10,
-        spin_drag=1e-8,
-        center=c.rve.mean(axis=0),
-    )
-    cap = {}
-    orig = L.solve
-
-    def grab(K, b, **kw):
-        cap["K"], cap["b"] = K, b
-        return orig(K, b, **kw)
-
-    L.solve = grab
-    try:
-        cc = find_contacts(c.centers, c.radii, skin=0.25 * float(np.median(c.radii)))
-        prob.velocities(c.centers, c.radii, cc.i, cc.j)
-    finally:
-        L.solve = orig
-    return cap["K"], cap["b"], c.n
+    K, b = lpr_system(c)
+    return K, b, c.n
 
 
 def anatomy(K, b) -> dict:
@@ -162,7 +156,7 @@ def main(quick: bool = False) -> list[dict]:
     rows.append(dict(name="dense float64 matrix product, all cores", value=rate, unit="GFLOP/s"))
     got = []
     for n_req in sizes:
-        K, b, n = lpr_system(n_req)
+        K, b, n = system_for(n_req)
         a = anatomy(K, b)
         got.append((n, a))
         flop = a["mflop"] * 1e6
