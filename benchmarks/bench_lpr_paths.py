@@ -4,31 +4,33 @@
 
 The reference study could not ask whether rearrangement changes how agglomerated compacts
 densify (800 particles at most). Here, on one green compact of about 5,000 spheres (``vs.pack``,
-CV 0.24, 0.5% overlap, box 1.4 so that the RVE [0.2, 1.2]^3 stays inside the compact while it
-shrinks) and on the same compact with agglomerate voids (``vs.agglomerate``, 25 voids of radius
-0.08, about 10% of the particles removed):
+CV 0.24, 0.5% overlap, box 1.4, RVE [0.3, 1.1]^3, which stays more than a particle radius inside
+the compact's outer surface while it shrinks) and on the same compact with agglomerate voids
+(``vs.agglomerate``, 25 voids of radius 0.08, about 7% of the particles removed):
 
 * four LPR runs from green to V_V^S = 0.95 (mu_n = 0.1, mu_t = 0.01 and 0.1, v0 = "size",
   max_move = 0.05, exact sphere measures of the fixed RVE at every step), each timed
   (target: under 10 minutes each);
-* the isotropic (radius growth) paths of the same two compacts, and of two more seeds of each,
+* the isotropic (radius growth) paths of the same two compacts, and of five more seeds of each,
   whose spread at equal V_V^S is the realisation error bar of a path (exact measures have no
   sampling error);
-* the departure of every LPR path from the isotropic one of its compact, at V_V^S 0.70..0.95:
-  mean and largest Sbar_SS(LPR) - Sbar_SS(iso), against that error bar;
+* the departure of every LPR path from the isotropic one of its compact, at V_V^S 0.70..0.95,
+  against that error bar;
+* the paired departure: LPR (mu_t = 0.01) and isotropic paths of the same compact for all six
+  seeds, mean and seed-to-seed std of Sbar_SS(LPR) - Sbar_SS(iso) and its t statistic. Most of
+  a path's seed-to-seed spread is shared by both models on the same compact, so this is the
+  error bar that tells whether LPR departs;
 * a step-size check on a 1,500-sphere compact: the path at max_move 0.05 against max_move 0.025
   (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
   converged in dt.
 
-Measured (results/lpr_paths.csv, 2026-12-13): the plain paths follow the isotropic one within
-1.2 sigma up to V_V^S 0.90 and sit 0.0075 (5.7 sigma) above it at 0.95; the agglomerated paths
-rise above the isotropic one from 0.8 on (+0.024, 2.6 sigma, at 0.90); mu_t 0.01 and 0.1 differ
-by < 0.0003. The agglomerated runs peak at V_V^S 0.909, then the RVE de-densifies for about
-1,000 steps until the bounding box of the spheres reaches the RVE and the run stops; most
-likely the surface of the shrinking compact enters the window while a few protruding or
-left-behind particles keep the bounding box wide (the stop criterion needs a robust outer
-surface; a larger box would let the agglomerated runs reach 0.95). The comparison uses only
-the path up to its peak.
+Measured (results/lpr_paths.csv, 2026-12-13): all four runs reach 0.95, in 205-335 s. Paired
+departure over 6 seeds: agglomerated -0.008 (0.70), -0.020 (0.80), -0.029 (0.90), t -2.8 to
+-3.5 from 0.70 to 0.90 (5 degrees of freedom), back to -0.004 at 0.95: LPR fills the voids with
+less grain boundary than isotropic shrinkage. Plain: -0.001 to -0.0027, within 0.94 sigma of
+the isotropic path's spread (small but systematic: t -4.3 at 0.80), a tenth of the agglomerated
+departure. mu_t 0.01 and 0.1 differ by < 0.0003. dt check: 1.7e-5. (With the RVE [0.2, 1.2]^3 and a bounding-box stop, the
+agglomerated runs had peaked at 0.909: the compact's looser surface layer entered the RVE.)
 
 Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
 lpr_paths.png (the six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a
@@ -180,7 +182,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     n = 150 if tiny() else (400 if quick else 5000)
     until = 0.7 if tiny() else (0.75 if quick else 0.95)
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
-    seeds = (1, 2) if quick or tiny() else (1, 2, 3)
+    seeds = (1, 2) if quick or tiny() else (1, 2, 3, 4, 5, 6)
     rows: list[dict] = []
     curves: list[dict] = []
 
