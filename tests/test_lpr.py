@@ -583,7 +583,8 @@ def test_lpr_path_of_a_plain_compact_follows_the_isotropic_one():
     grid = np.array([0.70, 0.75, 0.80])
     iso = []
     for seed in (1, 2, 3, 4):
-        c = vs.pack(1500, box=1.4, rng=seed)
+        # the RVE stays more than a radius inside the shrinking compact's surface (as in the bench)
+        c = vs.pack(1500, box=1.4, rng=seed).replace(rve=[[0.3] * 3, [1.1] * 3])
         g = exact_measures(c).vv
         cu = vs.densification_curve(c, vv=np.linspace(g, 0.8, 13)[1:], sphere_method="exact")
         vv = np.r_[g, cu.column("spheres_vv")]
