@@ -11,11 +11,16 @@ Sections
    also 10,000 and 100,000 (full): total, calibration and deposition, median of 3 repeats (1 for
    14,301 in --quick and for 100,000); targets
    14,301 < 20 s and 100,000 < 180 s (total), deposition time per particle at 100,000 within
-   1.5x of that at 10,000.
+   1.5x of that at 10,000. The deposition time is per pass: a packing whose heap falls short
+   of the lid, or whose overlap misses, deposits again (``info["refills"]``,
+   ``info["corrections"]``), which doubles its time at any n.
 3. Green density (in the RVE) and mean overlap for CV 0, 0.24, 0.32 at 0.5% and 5% mean overlap.
 4. PoreSpy's ``pseudo_gravity_packing`` (monosized spheres of radius 5 voxels) on a cube image
    with about as many spheres as our CV 0 packings, timed in the same run; its density is
    measured in the central cube of 80% of the side (our RVE is the central 1/1.2 of the box).
+5. Checkpoints (issue 12) at 100,000 (14,301 in --quick): the packing with a checkpoint after
+   every chunk against none, the checkpoint file half-way, and a packing stopped half-way and
+   resumed against an uninterrupted one (must be bit-identical).
 
 Usage: ``python benchmarks/bench_packing.py [--quick]``. Timings depend on the machine's load.
 """
@@ -46,15 +51,23 @@ def _row(name, value, unit, target=None, passed=None, **extra):
 
 
 def _time_pack(vs, n, repeats, seed0=100):
-    totals, cals, deps, last = [], [], [], None
+    """Medians of (total s, calibration s, deposition s per pass, passes) and the last compact.
+
+    A packing deposits more than once when the heap falls short of the lid (a refill) or the
+    mean overlap misses (a correction); the per-pass time is what scales with n.
+    """
+    totals, cals, deps, passes, last = [], [], [], [], None
     for k in range(repeats):
         t = time.perf_counter()
         c = vs.pack(n, cv=0.24, mean_overlap=0.005, rng=seed0 + k)
         totals.append(time.perf_counter() - t)
         cals.append(c.info["seconds_calibration"])
-        deps.append(c.info["seconds_deposition"])
+        p = 1 + len(c.info["refills"]) + len(c.info["corrections"])
+        deps.append(c.info["seconds_deposition"] / p)
+        passes.append(p)
         last = c
-    return statistics.median(totals), statistics.median(cals), statistics.median(deps), last
+    med = statistics.median
+    return med(totals), med(cals), med(deps), med(passes), last
 
 
 def _porespy(n_target, seed=1):
@@ -113,7 +126,7 @@ def main(quick: bool = False) -> list[dict]:
     sizes = [(1000, 3), (14301, 1)] if quick else [(1000, 3), (10000, 3), (14301, 3), (100000, 1)]
     per_particle = {}
     for n, repeats in sizes:
-        total, cal, dep, c = _time_pack(vs, n, repeats)
+        total, cal, dep, passes, c = _time_pack(vs, n, repeats)
         target = {14301: 20.0, 100000: 180.0}.get(n)
         rows.append(
             _row(
@@ -130,9 +143,10 @@ def main(quick: bool = False) -> list[dict]:
             )
         )
         rows.append(_row(f"pack_calibration_time_n{n}", cal, "s", n=n, repeats=repeats))
-        rows.append(_row(f"pack_deposition_time_n{n}", dep, "s", n=n, repeats=repeats))
+        rows.append(_row(f"pack_deposition_time_per_pass_n{n}", dep, "s", n=n, repeats=repeats))
+        rows.append(_row(f"pack_deposition_passes_n{n}", passes, "", n=n, repeats=repeats))
         per_particle[n] = dep / n
-        rows.append(_row(f"pack_deposition_us_per_particle_n{n}", 1e6 * dep / n, "us", n=n))
+        rows.append(_row(f"pack_deposition_us_per_particle_pass_n{n}", 1e6 * dep / n, "us", n=n))
     if 10000 in per_particle and 100000 in per_particle:
         ratio = per_particle[100000] / per_particle[10000]
         rows.append(
@@ -215,9 +229,66 @@ def main(quick: bool = False) -> list[dict]:
             )
         )
 
+    rows += _checkpoint_rows(vs, 14301 if quick else 100000)
     _write(rows, table, p, quick)
     _print(rows)
     return rows
+
+
+def _checkpoint_rows(vs, n, seed=3):
+    """Issue 12: what a checkpoint after every chunk costs, its size, and an exact resume."""
+    import tempfile
+
+    from voxsinter import packing
+
+    class StopHalfWay:  # the study's Ctrl-C flag, set half-way through the deposition
+        def __init__(self, k):
+            self.k, self.calls = k, 0
+
+        def is_set(self):
+            self.calls += 1
+            return self.calls >= self.k
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "pack.npz"
+        t = time.perf_counter()
+        whole = vs.pack(n, rng=seed)
+        plain = time.perf_counter() - t
+        t = time.perf_counter()
+        vs.pack(n, rng=seed, checkpoint=path, checkpoint_every=0.0)
+        every = time.perf_counter() - t
+        chunks = -(-n // packing._CHUNK)
+        try:
+            vs.pack(
+                n, rng=seed, checkpoint=path, checkpoint_every=1e9, _stop=StopHalfWay(chunks // 2)
+            )
+        except KeyboardInterrupt:
+            pass
+        size = path.stat().st_size / 1e6
+        resumed = vs.pack(n, rng=seed, checkpoint=path, resume=True)
+    same = bool(
+        np.array_equal(resumed.centers, whole.centers)
+        and np.array_equal(resumed.radii, whole.radii)
+    )
+    return [
+        _row(f"pack_time_n{n}_no_checkpoint", plain, "s", n=n),
+        _row(
+            f"pack_time_n{n}_checkpoint_after_every_chunk",
+            every,
+            "s",
+            n=n,
+            chunks=chunks,
+            overhead_percent=100.0 * (every / plain - 1.0),
+        ),
+        _row(f"pack_checkpoint_file_n{n}_half_way", size, "MB", n=n),
+        _row(
+            f"pack_resumed_half_way_equals_uninterrupted_n{n}",
+            float(same),
+            "",
+            target=1.0,
+            passed=same,
+        ),
+    ]
 
 
 def _write(rows, table, p, quick):
@@ -238,11 +309,15 @@ def _write(rows, table, p, quick):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    times = [(r["n"], r["value"]) for r in rows if r["name"].startswith("pack_time_n")]
-    deps = [(r["n"], r["value"]) for r in rows if r["name"].startswith("pack_deposition_time_n")]
+    times = [(r["n"], r["value"]) for r in rows if r["name"] == f"pack_time_n{r.get('n')}"]
+    deps = [
+        (r["n"], r["value"])
+        for r in rows
+        if r["name"] == f"pack_deposition_time_per_pass_n{r.get('n')}"
+    ]
     fig, ax = plt.subplots(figsize=(5, 4))
     ax.loglog(*zip(*times), "o-", label="pack() total")
-    ax.loglog(*zip(*deps), "s--", label="deposition only")
+    ax.loglog(*zip(*deps), "s--", label="deposition only, per pass")
     ns = np.array([t[0] for t in times], dtype=float)
     ax.loglog(ns, deps[0][1] * ns / ns[0], ":", color="grey", label="linear in n")
     ax.set_xlabel("particles requested n")
