@@ -29,8 +29,9 @@ departure over 6 seeds: agglomerated -0.008 (0.70), -0.020 (0.80), -0.029 (0.90)
 -3.5 from 0.70 to 0.90 (5 degrees of freedom), back to -0.004 at 0.95: LPR fills the voids with
 less grain boundary than isotropic shrinkage. Plain: -0.001 to -0.0027, within 0.94 sigma of
 the isotropic path's spread (small but systematic: t -4.3 at 0.80), a tenth of the agglomerated
-departure. mu_t 0.01 and 0.1 differ by < 0.0003. dt check: 1.7e-5. (With the RVE [0.2, 1.2]^3 and a bounding-box stop, the
-agglomerated runs had peaked at 0.909: the compact's looser surface layer entered the RVE.)
+departure. mu_t 0.01 and 0.1 differ by < 0.0003. dt check: 1.7e-5. (With the RVE
+[0.2, 1.2]^3 and a bounding-box stop, the agglomerated runs had peaked at 0.909: the compact's
+looser surface layer entered the RVE.)
 
 Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
 lpr_paths.png (the six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a
