@@ -263,6 +263,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     # The seed-to-seed spread of a path is mostly common to LPR and isotropic sintering of the
     # same compact (the same voids, the same contacts): the error bar of the departure is the
     # spread of the paired difference LPR - iso over seeds (mu_t = MU_TS[0]).
+    paired = {}
     for kind in ("plain", "agglomerated"):
         diffs = []
         for seed in seeds:
@@ -292,6 +293,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
         mean = diffs.mean(axis=0)
         sd = diffs.std(axis=0, ddof=1)
         t = mean / np.maximum(sd / np.sqrt(len(seeds)), 1e-12)
+        paired[kind] = (mean, sd)
         for g, m, e, tg in zip(grid, mean, sd, t):
             curves.append({"path": f"paired LPR - iso mean, {kind}", "vv": g, "sss": m})
             curves.append({"path": f"paired LPR - iso seed std, {kind}", "vv": g, "sss": e})
@@ -348,11 +350,8 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
         pts = [(r["vv"], r["sss"]) for r in curves if r["path"] == label]
         if pts:
             x, y = np.array(pts).T
-            top = int(np.argmax(x)) + 1  # the RVE de-densifies after the peak (see notes)
             lw = 2 if label.startswith("iso") else 1.4
-            ax.plot(x[:top], y[:top], color=col, ls=ls, lw=lw, label=label)
-            if top < len(x):
-                ax.plot(x[top - 1 :], y[top - 1 :], color=col, ls=":", lw=0.8, alpha=0.6)
+            ax.plot(x, y, color=col, ls=ls, lw=lw, label=label)
     for kind in ("plain", "agglomerated"):
         base = _at(*iso[kind], grid)
         ax.errorbar(grid, base, yerr=2 * sigma[kind], fmt="none", ecolor="0.4", capsize=3)
@@ -360,17 +359,13 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     ax.set_ylabel("Sbar_SS = S_V^SS / (S_V^SS + S_V^SV)")
     ax.set_title(
         f"LPR vs isotropic sintering, {green[('plain', seeds[0])].n} spheres, mu_n = {MU_N:g}"
-        "\n(error bars: 2 x seed-to-seed std of the isotropic path; dotted: an LPR path "
-        "after its V_V^S peak)",
+        "\n(error bars: 2 x seed-to-seed std of the isotropic path)",
         fontsize=10,
     )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     for kind, col in (("plain", "tab:blue"), ("agglomerated", "tab:red")):
-        m = np.array([r["sss"] for r in curves if r["path"] == f"paired LPR - iso mean, {kind}"])
-        e = np.array(
-            [r["sss"] for r in curves if r["path"] == f"paired LPR - iso seed std, {kind}"]
-        )
+        m, e = paired[kind]
         ax2.errorbar(grid, m, yerr=e, color=col, marker="o", capsize=3, label=kind)
     ax2.axhline(0.0, color="k", lw=0.8)
     ax2.set_xlabel("V_V^S (RVE)")
