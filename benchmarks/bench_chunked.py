@@ -29,9 +29,9 @@ _CHILD = r"""
 import json, resource, sys, time, warnings
 import numpy as np
 import voxsinter as vs
-from voxsinter.chunked import read_zarr, write_zarr
-from voxsinter.render import voxelize, voxel_spacing
-from voxsinter.stereology import image_measures
+from voxsinter.measure.image.chunked import read_zarr, write_zarr
+from voxsinter.measure.image.render import voxelize, voxel_spacing
+from voxsinter.measure.image.stereology import image_measures
 warnings.simplefilter("ignore")
 n, N, chunk = (int(a) for a in sys.argv[1:4])
 out, cpath = sys.argv[4], sys.argv[5]
@@ -77,9 +77,9 @@ def _median_time(fn, repeats):
 
 
 def main(quick: bool = False) -> list[dict]:
-    from voxsinter.compact import Compact
-    from voxsinter.render import voxelize
-    from voxsinter.stereology import image_measures
+    from voxsinter.core.compact import Compact
+    from voxsinter.measure.image.render import voxelize
+    from voxsinter.measure.image.stereology import image_measures
 
     if tiny():
         quick = True

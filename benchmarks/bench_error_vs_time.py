@@ -4,7 +4,7 @@
 
 Scenes (fixed, deterministic):
 
-* ``sc``: the simple cubic cell at R = 0.6 (``voxsinter.reference``); the reference is the
+* ``sc``: the simple cubic cell at R = 0.6 (``voxsinter.core.reference``); the reference is the
   closed form ``simple_cubic_measures(0.6)``.
 * ``green``: ``vs.pack(14301, cv=0.24, mean_overlap=0.005, rng=1)`` (``--quick``: 3000 requested);
   the reference is the exact geometry ``vs.sphere_measures(c, method="exact")``.
@@ -84,7 +84,7 @@ def _ses(m) -> dict:
 def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
     """[(name, compact, reference Measures)] and the set-up rows (not timed against targets)."""
     import voxsinter as vs
-    from voxsinter.reference import simple_cubic, simple_cubic_measures
+    from voxsinter.core.reference import simple_cubic, simple_cubic_measures
 
     rows = []
     out = [("sc", simple_cubic(0.6), simple_cubic_measures(0.6))]
@@ -131,7 +131,7 @@ def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
 def warm_up() -> list[dict]:
     """Compile / load every kernel once on a tiny scene; the times are reported apart."""
     import voxsinter as vs
-    from voxsinter.reference import simple_cubic
+    from voxsinter.core.reference import simple_cubic
 
     c = simple_cubic(0.6)
     rows = []

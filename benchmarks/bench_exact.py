@@ -30,7 +30,7 @@ FIELDS = ("vv", "sv_sv", "sv_ss")
 
 def sinter_to(compact, vv, *, tol=1e-9):
     """(compact with radii * s, s, iterations): bisection on s for the exact V_V^S = vv."""
-    from voxsinter.exact import exact_measures
+    from voxsinter.measure.spheres.exact import exact_measures
 
     lo, hi = 1.0, 1.0
     while exact_measures(compact.replace(radii=compact.radii * hi)).vv < vv:
@@ -57,8 +57,8 @@ def _mc_run(compact, n_points, seed):
 
 def main(quick: bool = False) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.exact import exact_measures
-    from voxsinter.reference import simple_cubic
+    from voxsinter.core.reference import simple_cubic
+    from voxsinter.measure.spheres.exact import exact_measures
 
     rows: list[dict] = []
     n_req = 3000 if quick else 14301

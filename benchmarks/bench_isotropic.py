@@ -62,9 +62,9 @@ def _time(fn, repeats):
 
 def main(quick: bool = False) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.exact import exact_measures
-    from voxsinter.plot import plot_densification
-    from voxsinter.reference import simple_cubic
+    from voxsinter.core.reference import simple_cubic
+    from voxsinter.measure.spheres.exact import exact_measures
+    from voxsinter.viz.plot import plot_densification
 
     rows: list[dict] = []
     sfx = "_quick" if quick else ""

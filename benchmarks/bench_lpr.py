@@ -12,7 +12,7 @@ timed on the same systems at n = 800 and 1,600 (and 3,200 in full mode), against
 solver (PARDISO from 300 particles when installed).
 
 Compacts come from ``vs.pack`` (sequential deposition; it places a little fewer than asked) when
-voxsinter.packing exists, else (and for the dense-LU comparison) a random stand-in: a
+voxsinter.packing.deposition exists, else (and for the dense-LU comparison) a random stand-in: a
 jittered cubic lattice filling the 1.2 box with log-normal radii 0.58 h (about 5 contacts per
 particle). Each row says which.
 
@@ -55,7 +55,7 @@ if os.environ.get("VOXSINTER_BENCH_LPR_AMG_MAX"):  # to leave the slowest AMG so
 
 
 def solvers():
-    from voxsinter.sinter._lpr_assembly import pardiso_available
+    from voxsinter.sintering._lpr_assembly import pardiso_available
 
     return (["pardiso"] if pardiso_available() else []) + ["superlu", "cg", "amg"]
 
@@ -80,7 +80,7 @@ def standin(n, rng=0):
 def compact_for(n, *, allow_pack=True):
     import voxsinter as vs
 
-    if allow_pack and importlib.util.find_spec("voxsinter.packing") is not None:
+    if allow_pack and importlib.util.find_spec("voxsinter.packing.deposition") is not None:
         t = time.perf_counter()
         c = vs.pack(n, rng=0)
         return c, f"vs.pack ({time.perf_counter() - t:.0f} s)"
@@ -90,8 +90,8 @@ def compact_for(n, *, allow_pack=True):
 
 def time_step(compact, solver, repeats):
     """Median seconds of (contacts, assembly, solve) and the last solution."""
-    from voxsinter.contacts import find_contacts
-    from voxsinter.sinter import lpr as L
+    from voxsinter.core.contacts import find_contacts
+    from voxsinter.sintering import lpr as L
 
     prob = L._Problem(
         mu_n=0.1,
@@ -121,7 +121,7 @@ def time_step(compact, solver, repeats):
 
 def lpr_system(compact):
     """(K, b): the sparse system of one LPR velocity solve on ``compact`` (default parameters)."""
-    from voxsinter.sinter import lpr as L
+    from voxsinter.sintering import lpr as L
 
     cap = {}
     orig = L.solve
@@ -216,7 +216,7 @@ def main(quick: bool = False) -> list[dict]:
             add(f"peak_rss_after_{solver}_n{n}", peak_rss_gb(), "GB", n=comp.n, solver=solver)
             best[(n, solver)] = total
         # memory of K: 36 doubles + 1 index per block, blocks = free particles + 2 * contacts
-        from voxsinter.contacts import find_contacts
+        from voxsinter.core.contacts import find_contacts
 
         cc = find_contacts(comp.centers, comp.radii)
         blocks = comp.n + 2 * len(cc)

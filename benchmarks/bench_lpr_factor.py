@@ -5,7 +5,7 @@
 For green compacts of n = 1,000 to 100,000 particles (``vs.pack``; quick mode: 1,000 and
 10,000) it builds the LPR system K of one step (the defaults of ``lpr_velocities``: mu_n 0.1,
 mu_t 0.01, v0 "size") and factors it with MKL PARDISO, with the iparm settings of the solver
-(:class:`voxsinter.sinter._lpr_assembly.Factor`), one phase at a time:
+(:class:`voxsinter.sintering._lpr_assembly.Factor`), one phase at a time:
 
 * analysis (phase 11: METIS ordering and symbolic factorisation), timed;
 * numeric factorisation (phase 22), timed twice: the second reuses the analysis, which is

@@ -81,7 +81,7 @@ def _agglomerated(c, seed):
 def _iso_path(c, until):
     """(vv, Sbar_SS) of the isotropic radius-growth path (exact measures), green first."""
     import voxsinter as vs
-    from voxsinter.exact import exact_measures
+    from voxsinter.measure.spheres.exact import exact_measures
 
     g = exact_measures(c)
     cu = vs.densification_curve(c, vv=np.linspace(g.vv, until, 25)[1:], sphere_method="exact")

@@ -239,7 +239,7 @@ def _checkpoint_rows(vs, n, seed=3):
     """Issue 12: what a checkpoint after every chunk costs, its size, and an exact resume."""
     import tempfile
 
-    from voxsinter import packing
+    from voxsinter.packing import deposition as packing
 
     class StopHalfWay:  # the study's Ctrl-C flag, set half-way through the deposition
         def __init__(self, k):
@@ -296,7 +296,7 @@ def _write(rows, table, p, quick):
     keys = []
     for r in rows:
         keys += [k for k in r if k not in keys]
-    from voxsinter._atomic import atomic_path
+    from voxsinter.core.atomic import atomic_path
 
     with atomic_path(RESULTS / "packing.csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)

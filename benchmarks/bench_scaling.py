@@ -316,7 +316,7 @@ def bench_voxelize(cfg, compact) -> list[dict]:
 
 def bench_lpr(cfg, compacts) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.sinter.lpr import LPRBoundaryWarning
+    from voxsinter.sintering.lpr import LPRBoundaryWarning
 
     rows, sizes, secs = [], [], []
     for n in cfg["lpr"]:

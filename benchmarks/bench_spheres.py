@@ -2,10 +2,10 @@
 
 Cases
 -----
-* ``sc``: the simple cubic cell, R = 0.6 (closed forms in voxsinter.reference): true errors.
+* ``sc``: the simple cubic cell, R = 0.6 (closed forms in voxsinter.core.reference): true errors.
 * ``rve``: a green compact of 14,301 spheres, ``vs.pack(14301, cv=0.24, mean_overlap=0.005)``
   (cached in the temp directory; a Boolean-model stand-in with independent uniform centres if
-  voxsinter.packing is unavailable, said so in the rows): errors against a long qmc run.
+  voxsinter.packing.deposition is unavailable, said so in the rows): errors against a long qmc run.
 
 Methods: ``mc`` (random points, the reference study's method), ``qmc`` (scrambled Sobol; V_V^S by
 exact vertical lines), and the two peers that separate the gains: ``mc-lines`` and
@@ -37,7 +37,7 @@ if str(HERE.parent) not in sys.path:
 
 import voxsinter as vs  # noqa: E402
 from benchmarks._common import RESULTS, tiny  # noqa: E402
-from voxsinter.reference import simple_cubic, simple_cubic_measures  # noqa: E402
+from voxsinter.core.reference import simple_cubic, simple_cubic_measures  # noqa: E402
 
 FIELDS = ("vv", "sv_sv", "sv_ss")
 METHODS = {  # label -> (method, volume)
@@ -64,7 +64,7 @@ def _rve(quick: bool):
     if tiny():
         return _stand_in(2000), "Boolean-model stand-in, 2000 spheres (VOXSINTER_BENCH_TINY)"
     try:  # the cache is keyed by the packing code, so a changed packer packs afresh
-        import voxsinter.packing as packing
+        import voxsinter.packing.deposition as packing
 
         key = hashlib.sha1(Path(packing.__file__).read_bytes()).hexdigest()[:10]
     except ImportError:
@@ -94,8 +94,8 @@ def _run(comp, label, n, seed):
 
 def _run_vv(comp, label, n, seed):
     """V_V^S alone: (value, standard error, points used, seconds including the setup)."""
-    from voxsinter._progress import progress_bar
-    from voxsinter.spheres import _estimate, _Setup
+    from voxsinter.core.progress import progress_bar
+    from voxsinter.measure.spheres.sampling import _estimate, _Setup
 
     method, volume = METHODS[label]
     t0 = time.perf_counter()
@@ -379,7 +379,7 @@ def _write(rows, tag):
     keys = ["name", "value", "unit", "target", "passed"]
     for r in rows:
         keys += [k for k in r if k not in keys]
-    from voxsinter._atomic import atomic_path
+    from voxsinter.core.atomic import atomic_path
 
     path = RESULTS / f"spheres{tag}.csv"
     with atomic_path(path, suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
@@ -435,7 +435,7 @@ def _plot(curves, vv_curves, tag):
     axes[0].set_ylabel("relative standard error")
     axes[1].legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    from voxsinter._atomic import atomic_path
+    from voxsinter.core.atomic import atomic_path
 
     with atomic_path(RESULTS / f"spheres_error_time{tag}.png", suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")

@@ -18,7 +18,7 @@
    chain's spin about its axis at rest (|w_x| R / V0 <= 1e-6), and in each floating pair the
    closed form of a free pair: relative normal velocity -V0, so the force vanishes
    (|dv.e + V0| / V0 <= 1e-8). One ``sinter_lpr`` step of each scene must stay finite too.
-3. Pair geometry (``voxsinter.geometry.pair_geometry``) near tangency, D = R_i + R_j - eps, and
+3. Pair geometry (``voxsinter.core.geometry.pair_geometry``) near tangency, D = R_i + R_j - eps, and
    near containment, D = |R_i - R_j| +- eps, for eps = 10^-1 .. 10^-15 and 0, against a 60-digit
    mpmath evaluation of the same float inputs (contact area, cap heights, lens volume). Pass:
    every field finite and >= 0, and relative error <= 1e-12 or, failing that, an absolute error
@@ -126,7 +126,7 @@ def _finite(sol) -> bool:
 
 
 def _solve_case(c, ratio, solver) -> dict:
-    from voxsinter.sinter.lpr import LPRSolveError, lpr_velocities
+    from voxsinter.sintering.lpr import LPRSolveError, lpr_velocities
 
     t0 = time.perf_counter()
     try:
@@ -255,8 +255,8 @@ def degenerate_scenes() -> dict:
 
 def degenerate(cfg) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.sinter._lpr_assembly import relative_velocity
-    from voxsinter.sinter.lpr import LPRBoundaryWarning, LPRSolveError, lpr_velocities
+    from voxsinter.sintering._lpr_assembly import relative_velocity
+    from voxsinter.sintering.lpr import LPRBoundaryWarning, LPRSolveError, lpr_velocities
 
     rows = []
     for label, c in degenerate_scenes().items():
@@ -358,7 +358,7 @@ def _oracle(ri: float, rj: float, d: float) -> dict:
 
 
 def geometry_sweep(cfg) -> tuple[list[dict], list[dict]]:
-    from voxsinter.geometry import pair_geometry
+    from voxsinter.core.geometry import pair_geometry
 
     pairs = ((0.1, 0.1), (0.1, 0.05), (1.0, 1e-3))
     cases = []

@@ -119,7 +119,7 @@ def main(quick: bool = False) -> list[dict]:
     from matplotlib.figure import Figure
 
     import voxsinter as vs
-    from voxsinter import plot
+    from voxsinter.viz import plot
 
     n_spheres = 4000 if quick else 14301
     n_time = 256 if quick else 512

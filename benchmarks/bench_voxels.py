@@ -58,7 +58,7 @@ def _quiet_measures(image, **kw):
     import warnings
 
     import voxsinter as vs
-    from voxsinter.stereology import UnderResolvedWarning
+    from voxsinter.measure.image.stereology import UnderResolvedWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnderResolvedWarning)

@@ -37,7 +37,7 @@ def main(argv=None) -> Path:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
-    from voxsinter._atomic import atomic_path
+    from voxsinter.core.atomic import atomic_path
 
     with atomic_path(args.out) as tmp:
         Image.fromarray(make()).save(tmp, format="PNG", optimize=True)

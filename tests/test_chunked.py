@@ -13,18 +13,18 @@ import pytest
 da = pytest.importorskip("dask.array")
 pytest.importorskip("zarr")
 
-from voxsinter.chunked import (  # noqa: E402
+from voxsinter.core.compact import Compact  # noqa: E402
+from voxsinter.measure.image.chunked import (  # noqa: E402
     _SphereData,
     image_measures_chunked,
     read_zarr,
     voxelize_chunked,
     write_zarr,
 )
-from voxsinter.compact import Compact  # noqa: E402
-from voxsinter.io import read_tiff, write_tiff  # noqa: E402
-from voxsinter.render import voxel_spacing, voxelize  # noqa: E402
-from voxsinter.stereology import image_measures  # noqa: E402
-from voxsinter.tessellation import tessellate_sections  # noqa: E402
+from voxsinter.measure.image.io import read_tiff, write_tiff  # noqa: E402
+from voxsinter.measure.image.render import voxel_spacing, voxelize  # noqa: E402
+from voxsinter.measure.image.stereology import image_measures  # noqa: E402
+from voxsinter.measure.image.tessellation import tessellate_sections  # noqa: E402
 
 SHAPE = (19, 23, 17)  # prime-ish: no chunk shape below divides it
 CHUNKS = [
@@ -100,7 +100,7 @@ def test_sphere_data_is_one_graph_key(compact):
 
 def test_block_lists_cover_every_solid_voxel(compact):
     """Each block's candidate list holds every sphere that owns a voxel of the block."""
-    from voxsinter.chunked import _block_lists
+    from voxsinter.measure.image.chunked import _block_lists
 
     idx = np.flatnonzero(compact.meets(compact.rve))
     c = compact.centers[idx]
@@ -143,7 +143,7 @@ def _same(m1, m2):
     assert m1.method == m2.method and m1.n_points == m2.n_points
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
 @pytest.mark.parametrize("labels", [False, True])
 @pytest.mark.parametrize("directions", [3, 13])
 def test_chunked_measures_identical(compact, labels, directions):
@@ -178,7 +178,7 @@ def test_transitions_across_block_faces_counted_once():
     _same(m, image_measures(im, directions=3))
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
 def test_chunked_iur_materialised_same_rng(compact):
     ref = voxelize(compact, SHAPE, labels=True)
     m_ref = image_measures(ref, directions="iur", rng=5, n_lines=500)
@@ -274,7 +274,7 @@ def test_tiff_by_slabs_equals_in_memory(tmp_path, compact, labels):
     assert spa.tolist() == spb.tolist() == sp.tolist()
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
 def test_local_cluster_two_workers(compact):
     distributed = pytest.importorskip("distributed")
     ref = voxelize(compact, SHAPE, labels=True)
@@ -298,7 +298,7 @@ def test_local_cluster_two_workers(compact):
 
 
 @pytest.mark.slow
-@pytest.mark.filterwarnings("ignore::voxsinter.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
 def test_local_cluster_worker_processes(compact):
     """Real worker processes: the scattered sphere data and the block tasks are pickled."""
     distributed = pytest.importorskip("distributed")

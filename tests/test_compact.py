@@ -1,4 +1,4 @@
-"""Tests of voxsinter.compact: the Compact type, save/load, crop, validation, agglomerate."""
+"""Tests of voxsinter.core.compact: the Compact type, save/load, crop, validation, agglomerate."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.compact import FORMAT_VERSION, Compact, agglomerate
+from voxsinter.core.compact import FORMAT_VERSION, Compact, agglomerate
 
 
 def random_compact(n=200, seed=0, box=1.2):

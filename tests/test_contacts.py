@@ -1,12 +1,12 @@
-"""Contact lists (voxsinter.contacts) against an O(n^2) brute-force oracle."""
+"""Contact lists (voxsinter.core.contacts) against an O(n^2) brute-force oracle."""
 
 import itertools
 
 import numpy as np
 import pytest
 
-from voxsinter.contacts import find_contacts
-from voxsinter.geometry import pair_geometry
+from voxsinter.core.contacts import find_contacts
+from voxsinter.core.geometry import pair_geometry
 
 
 def brute(centers, radii, skin=0.0):

@@ -1,6 +1,6 @@
-"""Tests of voxsinter.sinter.curve (densification curves) and plot.plot_densification.
+"""Tests of voxsinter.sintering.curve (densification curves) and plot.plot_densification.
 
-Reference values: the simple-cubic closed forms (voxsinter.reference, MODEL.md section 10) and
+Reference values: the simple-cubic closed forms (voxsinter.core.reference, MODEL.md section 10) and
 the published qualitative behaviour of random packings (MODEL.md, "What the reference study
 reported").
 """
@@ -16,15 +16,18 @@ import pytest
 from scipy.optimize import brentq
 
 import voxsinter as vs
-from voxsinter.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
-from voxsinter.sinter.curve import MEASURE_FIELDS, DensificationCurve, densification_curve
+from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
+from voxsinter.sintering.curve import MEASURE_FIELDS, DensificationCurve, densification_curve
 
-HAVE_EXACT = importlib.util.find_spec("voxsinter.exact") is not None
-HAVE_PACK = importlib.util.find_spec("voxsinter.packing") is not None
+HAVE_EXACT = importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None
+HAVE_PACK = importlib.util.find_spec("voxsinter.packing.deposition") is not None
 HAVE_VOXELS = all(
-    importlib.util.find_spec(m) is not None for m in ("voxsinter.render", "voxsinter.stereology")
+    importlib.util.find_spec(m) is not None
+    for m in ("voxsinter.measure.image.render", "voxsinter.measure.image.stereology")
 )
-needs_exact = pytest.mark.skipif(not HAVE_EXACT, reason="voxsinter.exact not available")
+needs_exact = pytest.mark.skipif(
+    not HAVE_EXACT, reason="voxsinter.measure.spheres.exact not available"
+)
 
 R0 = 0.45
 # the whole closed-form range: from apart spheres up to R = 1/sqrt(2) (just below it)
@@ -236,7 +239,7 @@ def test_overlap_paths_agree_within_seed_spread():
 
 # ---- plot ---------------------------------------------------------------------------------------
 def test_plot_densification_draws_curves():
-    from voxsinter.plot import plot_densification
+    from voxsinter.viz.plot import plot_densification
 
     a = densification_curve(simple_cubic(R0), scale=[1.0, 1.2, 1.4])
     b = densification_curve(simple_cubic(0.5), scale=[1.0, 1.2, 1.3])

@@ -1,4 +1,4 @@
-"""Tests of voxsinter.exact against closed forms, an independent quadrature oracle and MC.
+"""Tests of exact sphere geometry (measure.spheres.exact) against closed forms, an independent quadrature oracle and MC.
 
 The oracle (``_oracle_*`` below) shares no code with the kernels: it builds each particle's
 cutting planes from the radical-plane formula itself and integrates with scipy's adaptive
@@ -18,9 +18,9 @@ from hypothesis import strategies as st
 from scipy import integrate
 
 import voxsinter as vs
-from voxsinter.exact import exact_measures, exact_parts
-from voxsinter.geometry import cap_area, cap_volume, pair_geometry
-from voxsinter.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
+from voxsinter.core.geometry import cap_area, cap_volume, pair_geometry
+from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
+from voxsinter.measure.spheres.exact import exact_measures, exact_parts
 
 PI = math.pi
 BIG = ((-10.0, -10.0, -10.0), (10.0, 10.0, 10.0))
@@ -619,9 +619,9 @@ def test_volume_derivative_is_free_surface():
 
 
 def test_both_sides_of_each_contact_agree():
-    from voxsinter._exact_kernels import POLES
-    from voxsinter._exact_kernels import exact_parts as kernel
-    from voxsinter.exact import _prepare
+    from voxsinter.measure.spheres._exact_kernels import POLES
+    from voxsinter.measure.spheres._exact_kernels import exact_parts as kernel
+    from voxsinter.measure.spheres.exact import _prepare
 
     c = _sinter_to(_random_compact(150, 3), 0.95)
     _, cs, rs, visit, indptr, nrm, h, src, other = _prepare(c, c.rve)

@@ -1,4 +1,4 @@
-"""Pair geometry (voxsinter.geometry) against hand-derived values, numerical integration of the
+"""Pair geometry (voxsinter.core.geometry) against hand-derived values, numerical integration of the
 definitions, and property tests.
 
 Definitions used by the oracles (independent of the closed forms): with x the coordinate along
@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate, optimize
 
-from voxsinter.geometry import (
+from voxsinter.core.geometry import (
     cap_area,
     cap_volume,
     lens_volume,

@@ -59,7 +59,7 @@ def test_label_round_trip_uint32_bigtiff(tmp_path):
 def test_voxelized_compact_round_trip(tmp_path):
     c = vs.Compact([[0.5, 0.5, 0.5], [0.75, 0.5, 0.5]], [0.2, 0.15], box=1.0)
     lab = vs.voxelize(c, (30, 36, 42), labels=True)
-    sp = vs.render.voxel_spacing(c.rve, lab.shape)
+    sp = vs.voxel_spacing(c.rve, lab.shape)
     back, spacing = vs.read_tiff(vs.write_tiff(tmp_path / "c.tif", lab, spacing=sp))
     np.testing.assert_array_equal(back, lab)
     np.testing.assert_array_equal(spacing, sp)

@@ -1,4 +1,4 @@
-"""Tests of voxsinter.sinter.isotropic: radius growth and the mass-conserving variant.
+"""Tests of voxsinter.sintering.isotropic: radius growth and the mass-conserving variant.
 
 Expected values come from closed forms (simple cubic cell, two equal spheres, lens volumes) and
 from slow NumPy oracles written here independently of the fast code.
@@ -15,9 +15,9 @@ import pytest
 from scipy.optimize import brentq
 
 import voxsinter as vs
-import voxsinter.sinter.isotropic as iso
-from voxsinter.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
-from voxsinter.sinter.isotropic import (
+import voxsinter.sintering.isotropic as iso
+from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
+from voxsinter.sintering.isotropic import (
     TripleOverlapWarning,
     _Lattice,
     own_volumes,
@@ -25,8 +25,10 @@ from voxsinter.sinter.isotropic import (
     triple_overlaps,
 )
 
-HAVE_EXACT = importlib.util.find_spec("voxsinter.exact") is not None
-needs_exact = pytest.mark.skipif(not HAVE_EXACT, reason="voxsinter.exact not available")
+HAVE_EXACT = importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None
+needs_exact = pytest.mark.skipif(
+    not HAVE_EXACT, reason="voxsinter.measure.spheres.exact not available"
+)
 
 R0 = 0.45  # simple cubic start: spheres apart (green V_V = 4/3 pi R0^3 = 0.3817)
 
@@ -188,7 +190,7 @@ def test_two_spheres_shrinkage_closed_form(triple):
 def test_two_spheres_vv_targets_give_closed_form_shrinkage(vv_method, monkeypatch):
     # a 2^16-point lattice keeps this test quick; its error bound below uses that N
     m = 16
-    monkeypatch.setattr("voxsinter.sinter.isotropic._LATTICE_M", m)
+    monkeypatch.setattr("voxsinter.sintering.isotropic._LATTICE_M", m)
     # both spheres lie inside the window: V_V = 2 V0 / (W0 (1 - e)^3)
     _, v0 = two_sphere_radius(0.11, 0.2, 0.0)
     w0 = 0.6 * 0.4 * 0.4
@@ -261,7 +263,7 @@ def test_triple_overlap_warns_or_raises():
 
 @needs_exact
 def test_triple_exact_conserves_mass_beyond_pairwise():
-    from voxsinter.exact import exact_parts
+    from voxsinter.measure.spheres.exact import exact_parts
 
     c0 = cubic_lattice(r=0.16, jitter=0.05)  # green V_V^S 0.88, no triple overlaps yet
 

@@ -1,4 +1,4 @@
-"""Tests of Local Particle Rearrangement (voxsinter.sinter.lpr, MODEL.md section 6).
+"""Tests of Local Particle Rearrangement (voxsinter.sintering.lpr, MODEL.md section 6).
 
 Expected values come from closed forms (two spheres, chains, uniform contraction) and from an
 independent dense oracle of the 12 x 12 contact blocks written straight from the dissipation
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.contacts import find_contacts
-from voxsinter.sinter import _lpr_assembly as A
-from voxsinter.sinter import lpr as L
-from voxsinter.sinter._lpr_assembly import LPRSolveError, assemble, relative_velocity
+from voxsinter.core.contacts import find_contacts
+from voxsinter.sintering import _lpr_assembly as A
+from voxsinter.sintering import lpr as L
+from voxsinter.sintering._lpr_assembly import LPRSolveError, assemble, relative_velocity
 
 CENTER = np.array([0.6, 0.6, 0.6])  # RVE centre of the default box
 HAVE_PARDISO = A.pardiso_available()
@@ -578,7 +578,7 @@ def test_lpr_path_of_a_plain_compact_follows_the_isotropic_one():
     the isotropic Sbar_SS over four packings (seeds) at the same V_V^S; exact measures have no
     sampling error. (benchmarks/bench_lpr_paths.py does this at 5,000 spheres and to 0.95,
     with agglomerated compacts too.)"""
-    from voxsinter.exact import exact_measures
+    from voxsinter.measure.spheres.exact import exact_measures
 
     grid = np.array([0.70, 0.75, 0.80])
     iso = []

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.sinter import lpr as L
+from voxsinter.sintering import lpr as L
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -55,7 +55,7 @@ _CHILD = textwrap.dedent(
     sys.path[:0] = [{root!r}, {tests!r}]  # this checkout, installed or not
     from test_lpr_checkpoint import KW, lattice
     import voxsinter as vs
-    from voxsinter.sinter import lpr as L
+    from voxsinter.sintering import lpr as L
 
     save = L.LPRRun.save_checkpoint
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter import packing
+from voxsinter.packing import deposition as packing
 
 ROOT = Path(__file__).resolve().parents[1]
 CHUNK = 100  # small chunks so that a 700-particle packing has several boundaries
@@ -73,7 +73,7 @@ _CHILD = textwrap.dedent(
     import os, signal, sys
     sys.path.insert(0, {root!r})
     import voxsinter as vs
-    from voxsinter import packing
+    from voxsinter.packing import deposition as packing
     packing._CHUNK = {chunk}
     save = packing._PackCheckpoint.save
 

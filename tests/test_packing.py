@@ -1,4 +1,4 @@
-"""Tests of voxsinter.packing: sequential deposition, C calibration, packing statistics."""
+"""Tests of packing.deposition: sequential deposition, C calibration, packing statistics."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter import packing
-from voxsinter.compact import Compact
-from voxsinter.measures import Measures
-from voxsinter.reference import simple_cubic, simple_cubic_measures
+from voxsinter.core.compact import Compact
+from voxsinter.core.measures import Measures
+from voxsinter.core.reference import simple_cubic, simple_cubic_measures
+from voxsinter.packing import deposition as packing
 
 # ----------------------------------------------------------------------------------------------
 # independent oracles
@@ -196,7 +196,7 @@ def test_descent_rolls_into_the_hollow_of_three_spheres():
     box = np.array([[0.0] * 3, [1.2] * 3])
     centers = np.zeros((4, 3))
     centers[:3] = base
-    from voxsinter import _pack_kernels as k
+    from voxsinter.packing import _kernels as k
 
     lo, hi = box
     nc = np.maximum(np.floor((hi - lo) / (2 * r)).astype(np.int64), 1)
@@ -453,7 +453,7 @@ def test_lattice_density_against_simple_cubic_closed_form(radius):
 
 
 def _fake_spheres(behaviour):
-    mod = types.ModuleType("voxsinter.spheres")
+    mod = types.ModuleType("voxsinter.measure.spheres.sampling")
 
     def sphere_measures(compact, *, method="mc", **kwargs):
         out = behaviour.get(method)
@@ -469,7 +469,7 @@ def test_density_method_fallbacks(monkeypatch):
     c = simple_cubic(0.6)
     exact = simple_cubic_measures(0.6).vv
     # no spheres module at all -> the lattice fallback, with an error figure
-    monkeypatch.setitem(sys.modules, "voxsinter.spheres", None)
+    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.sampling", None)
     s = vs.packing_stats(c)
     assert s.density_method == "lattice"
     assert abs(s.density - exact) < 2e-3 and s.density_err > 0
@@ -477,7 +477,7 @@ def test_density_method_fallbacks(monkeypatch):
     fake_q = Measures(vv=0.123, sv_ss=0.0, sv_sv=0.0, vv_err=1e-4, method="qmc")
     monkeypatch.setitem(
         sys.modules,
-        "voxsinter.spheres",
+        "voxsinter.measure.spheres.sampling",
         _fake_spheres({"exact": ValueError("not yet"), "qmc": fake_q}),
     )
     s = vs.packing_stats(c)
@@ -485,14 +485,16 @@ def test_density_method_fallbacks(monkeypatch):
     # exact available -> exact
     fake_e = Measures(vv=0.456, sv_ss=0.0, sv_sv=0.0, method="exact")
     monkeypatch.setitem(
-        sys.modules, "voxsinter.spheres", _fake_spheres({"exact": fake_e, "qmc": fake_q})
+        sys.modules,
+        "voxsinter.measure.spheres.sampling",
+        _fake_spheres({"exact": fake_e, "qmc": fake_q}),
     )
     s = vs.packing_stats(c)
     assert (s.density_method, s.density, s.density_err) == ("exact", 0.456, 0.0)
     # neither method -> lattice again
     monkeypatch.setitem(
         sys.modules,
-        "voxsinter.spheres",
+        "voxsinter.measure.spheres.sampling",
         _fake_spheres({"exact": NotImplementedError(), "qmc": None}),
     )
     assert vs.packing_stats(c).density_method == "lattice"

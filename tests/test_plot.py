@@ -1,4 +1,4 @@
-"""Figures of voxsinter.plot: each is written as a PNG that is not blank, on given or new axes."""
+"""Figures of viz.plot: each is written as a PNG that is not blank, on given or new axes."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter import plot
+from voxsinter.viz import plot
 
 
 def png_pixels(fig, path):

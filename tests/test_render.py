@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.compact import Compact
-from voxsinter.render import voxel_spacing
+from voxsinter.core.compact import Compact
+from voxsinter.measure.image.render import voxel_spacing
 
 
 def oracle(centers, radii, window, shape, *, labels=False):

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from voxsinter.scene import (
+from voxsinter.workflow.scene import (
     DEFAULT_SCENE,
     SCHEMA,
     SceneError,
@@ -96,7 +96,7 @@ def test_consistency_checks():
 
 
 def test_readme_scene_table_is_current():
-    from voxsinter.scene import scene_reference
+    from voxsinter.workflow.scene import scene_reference
 
     readme = (DATA.parent / "README.md").read_text()
     assert scene_reference() in readme, (

@@ -1,4 +1,4 @@
-"""Tests of voxsinter.sizes: log-normal sampling and maximum-likelihood fitting.
+"""Tests of voxsinter.core.sizes: log-normal sampling and maximum-likelihood fitting.
 
 Statistical tolerances are 4 standard errors for the sample size (a false alarm about once in
 16,000 runs; the seeds are fixed anyway, so a failure means a real change).
@@ -13,7 +13,7 @@ import pytest
 from scipy import stats
 
 import voxsinter as vs
-from voxsinter.sizes import cv_from_sigma, sigma_from_cv
+from voxsinter.core.sizes import cv_from_sigma, sigma_from_cv
 
 N = 40_000
 

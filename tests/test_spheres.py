@@ -1,4 +1,4 @@
-"""sphere_measures (voxsinter.spheres): kernels against brute-force oracles, closed forms (two
+"""sphere_measures (measure.spheres.sampling): kernels against brute-force oracles, closed forms (two
 spheres, the simple cubic cell), honest standard errors, invariances and degenerate input."""
 
 import math
@@ -8,12 +8,12 @@ import types
 import numpy as np
 import pytest
 
-from voxsinter import _sphere_kernels as K
-from voxsinter.compact import Compact
-from voxsinter.geometry import pair_geometry
-from voxsinter.measures import Measures
-from voxsinter.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
-from voxsinter.spheres import _Setup, sphere_measures
+from voxsinter.core.compact import Compact
+from voxsinter.core.geometry import pair_geometry
+from voxsinter.core.measures import Measures
+from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
+from voxsinter.measure.spheres import _sampling_kernels as K
+from voxsinter.measure.spheres.sampling import _Setup, sphere_measures
 
 PI = math.pi
 FIELDS = ("vv", "sv_sv", "sv_ss")
@@ -403,21 +403,21 @@ def test_exact_dispatch(monkeypatch):
         calls.append((compact, np.asarray(window)))
         return Measures(1.0, 2.0, 3.0, method="exact")
 
-    mod = types.ModuleType("voxsinter.exact")
+    mod = types.ModuleType("voxsinter.measure.spheres.exact")
     mod.exact_measures = fake
-    monkeypatch.setitem(sys.modules, "voxsinter.exact", mod)
+    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.exact", mod)
     m = sphere_measures(comp, method="exact")
     assert m.method == "exact" and calls[0][0] is comp
     np.testing.assert_array_equal(calls[0][1], comp.rve)
-    monkeypatch.setitem(sys.modules, "voxsinter.exact", None)  # import now fails
+    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.exact", None)  # import now fails
     with pytest.raises(ValueError, match="exact"):
         sphere_measures(comp, method="exact")
 
 
 @pytest.mark.parametrize("method", ["mc", "qmc"])
 def test_against_exact_module(method):
-    # two independent implementations: sampling here, planes and caps in voxsinter.exact
-    exact_mod = pytest.importorskip("voxsinter.exact")
+    # two independent implementations: sampling here, planes and caps in measure.spheres.exact
+    exact_mod = pytest.importorskip("voxsinter.measure.spheres.exact")
     comp = random_compact(21, n=50)
     win = ((0.15, 0.2, 0.1), (1.05, 0.95, 1.1))
     exact = exact_mod.exact_measures(comp, win)

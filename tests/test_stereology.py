@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.compact import Compact
-from voxsinter.reference import simple_cubic, simple_cubic_measures
-from voxsinter.render import voxel_spacing
-from voxsinter.stereology import (
+from voxsinter.core.compact import Compact
+from voxsinter.core.reference import simple_cubic, simple_cubic_measures
+from voxsinter.measure.image.render import voxel_spacing
+from voxsinter.measure.image.stereology import (
     LATTICE_WEIGHTS_13,
     UnderResolvedWarning,
     _primitive_steps,
@@ -287,7 +287,7 @@ def test_near_contact_gap_bias_is_first_order():
 def green_rows():
     """A random green compact (2516 spheres in the box, R median 0.041 = 10.6 voxels at 256)
     voxelized at 64, 128, 256 and measured with 13 directions and "iur", against the exact
-    sphere geometry (voxsinter.exact via sphere_measures(method="exact"))."""
+    sphere geometry (voxsinter.measure.spheres.exact via sphere_measures(method="exact"))."""
     green = vs.pack(3000, rng=1)
     exact = vs.sphere_measures(green, method="exact")
     rows = {}

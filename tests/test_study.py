@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter.cli import main as cli_main
-from voxsinter.scene import SceneError, load_scene
-from voxsinter.study import run_scene
+from voxsinter.workflow.cli import main as cli_main
+from voxsinter.workflow.scene import SceneError, load_scene
+from voxsinter.workflow.study import run_scene
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
@@ -242,8 +242,8 @@ views = false
 def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
     """Ctrl-C inside the LPR run of a study: --resume continues from the LPR checkpoint (not from
     green) and writes the same results.csv, byte for byte, as an uninterrupted run."""
-    import voxsinter.study as study
-    from voxsinter.sinter import lpr as L
+    import voxsinter.workflow.study as study
+    from voxsinter.sintering import lpr as L
 
     scene = tmp_path / "lpr.toml"
     scene.write_text(_LPR)
@@ -288,8 +288,8 @@ def test_lpr_study_that_stops_short_says_why(tmp_path):
 def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypatch):
     """Ctrl-C during the packing of a study: the packing checkpoint is kept, --resume continues
     the packing from it, and the table is the one of an uninterrupted run, byte for byte."""
-    import voxsinter.study as study
-    from voxsinter import packing
+    import voxsinter.workflow.study as study
+    from voxsinter.packing import deposition as packing
 
     scene = tmp_path / "lpr.toml"
     scene.write_text(_LPR.replace('model = "lpr"', 'model = "isotropic"'))

@@ -1,4 +1,4 @@
-"""Tests of voxsinter.tessellation: SKIZ cells, SAF-CA maps, peak paths.
+"""Tests of voxsinter.measure.image.tessellation: SKIZ cells, SAF-CA maps, peak paths.
 
 Expected values come from lattice geometry (closed forms), from continuous distances to discs,
 and from a slow brute-force nearest-pore oracle written here independently of the fast code
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
-from voxsinter import tessellation as tess
+from voxsinter.measure.image import tessellation as tess
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -548,7 +548,7 @@ def test_synthetic_micrograph():
     assert cells.total_ca == pytest.approx(cells.section_area, rel=1e-12)
     m = vs.saf_ca_map(cells, bins=(12, 10))
     assert m.peak is not None and m.n_cells == cells.n
-    # the documented one call (voxsinter.io) gives the same section
+    # the documented one call (voxsinter.measure.image.io) gives the same section
     # (pixels exactly at the Otsu level may go either way: io's convention, not ours)
     read, spacing = vs.read_micrograph(path, pixel_size=0.05)
     off = grey != threshold_otsu(grey)

@@ -16,8 +16,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import voxsinter as vs
-from voxsinter.scene import SceneError
-from voxsinter.stereology import UnderResolvedWarning
+from voxsinter.measure.image.stereology import UnderResolvedWarning
+from voxsinter.workflow.scene import SceneError
 
 
 @pytest.fixture(scope="module")

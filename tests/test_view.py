@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from voxsinter import view
-from voxsinter.compact import Compact
+from voxsinter.core.compact import Compact
+from voxsinter.viz import view
 
 
 def _not_blank(path):

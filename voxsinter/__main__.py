@@ -1,5 +1,5 @@
 import sys
 
-from voxsinter.cli import main
+from voxsinter.workflow.cli import main
 
 sys.exit(main())

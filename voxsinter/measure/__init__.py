@@ -1,0 +1,1 @@
+"""Measuring compacts: geometry on the spheres themselves and stereology on images."""

@@ -1,0 +1,1 @@
+"""Green compacts by sequential deposition."""

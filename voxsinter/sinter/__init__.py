@@ -1,1 +1,0 @@
-"""Sintering models: isotropic contact flattening and Local Particle Rearrangement."""

@@ -1,0 +1,2 @@
+"""Sintering models: isotropic contact flattening, the mass-conserving variant and Local Particle
+Rearrangement."""

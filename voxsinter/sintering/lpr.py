@@ -1,0 +1,1173 @@
+"""Local Particle Rearrangement (LPR): viscous contact mechanics of a sintering compact.
+
+MODEL.md section 6. Every particle i has a linear velocity v_i and an angular velocity w_i. At
+every contact the force is linear in the relative velocity of the contact centre; the velocities
+minimise the dissipation
+
+    Phi = 1/2 sum_contacts A_ij [mu_n (dv.e_ij + V0_ij)^2 + mu_t |dv_t|^2],
+    dv = v_j - v_i - (d_ji w_j + d_ij w_i) x e_ij,
+
+a sparse symmetric positive semi-definite system K u = b of size 6n, assembled from one 12 x 12
+block per contact (:mod:`voxsinter.sintering._lpr_assembly`) and solved by a direct sparse
+factorisation (MKL PARDISO when the optional pypardiso is installed, else SuperLU), by
+block-Jacobi conjugate gradients or by CG preconditioned with smoothed-aggregation AMG. The compact
+is then moved explicitly, x_i += v_i dt.
+
+Choices made here (MODEL.md leaves them open)
+---------------------------------------------
+* Default ``v0="size"``: V0_ij = rate (R_i + R_j) / 2. The model has no length scale, so the
+  approach speed should scale with the particles: "size" gives small and large pairs the same
+  relative (strain-like) approach rate, as "strain" (V0 = rate CDIST) does, but it does not slow
+  down as centres approach; and "strain" is special: it is exactly a uniform contraction, i.e.
+  no rearrangement at all (see :func:`lpr_velocities`), which would make LPR trivial.
+* Which pairs are contacts: pairs with a proper contact disc (|R_i - R_j| < CDIST < R_i + R_j).
+  With ``weight="area"`` the weight is A_ij = pi a_ij^2 (tangent pairs weigh 0 and are switched
+  off); with ``weight="none"`` every proper contact weighs 1. A ball wholly inside another has
+  no contact disc and no contact.
+* Boundary conditions: the particle nearest the RVE centre is held at v = w = 0; every other
+  connected cluster (connected by contacts of positive weight) is held at its own particle
+  nearest the RVE centre; isolated particles do not move. This removes every rigid-body mode.
+* Remaining zero modes are mechanisms of rolling and spinning (a particle with a single contact
+  may spin about its normal and roll around its partner; a straight chain spins about its axis).
+  Every such mode has a non-zero angular velocity (with the anchors, w = 0 everywhere forces
+  v = 0), so a tiny rotational drag 1/2 sum c_i |w_i|^2 added to Phi makes the system positive
+  definite: c_i = ``spin_drag`` * min(mu_n, mu_t) * median(A) * R_i^2, ``spin_drag`` = 1e-8 by
+  default (relative to the softest contact scale; the angular unknowns are solved as R_i w_i,
+  which balances the units of v and w). The drag is part of the solved system: undriven
+  mechanisms stay at rest, forces balance exactly, and the moment balance of particle i reads
+  sum_j d_ij e_ij x F_ij = c_i w_i, a drag moment of about ``spin_drag`` times the contact
+  moment scale. Contact forces are unique; along the mechanisms the solution is resolved only to
+  about eps / spin_drag (direct) or tol / spin_drag (iterative solvers).
+
+The run stops when V_V^S in the RVE reaches ``until_vv``, after ``max_steps`` steps, when nothing
+moves any more, or when the outer surface of the compact comes within one mean particle radius
+of the RVE, where the RVE would begin to take in the looser surface layer. The outer surface on
+each of the six sides is the 1% quantile of the spheres' extents on that side (x_i - R_i on the
+low sides, x_i + R_i on the high ones): a few isolated particles left behind, or protruding ones,
+do not hold it out as the bounding box would. In the agglomerated 5,000-sphere run of
+benchmarks/bench_lpr_paths.py the V_V^S of the RVE [0.2, 1.2]^3 peaked at this margin and then
+fell from 0.909 to 0.82 while a window 0.2 further in went on densifying. A
+:class:`LPRBoundaryWarning` is issued first, halfway from the green margin to the stop. The check
+is active only when the green compact's surface is more than one mean radius from the RVE.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.util
+import json
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from voxsinter.core.compact import Compact
+from voxsinter.core.contacts import find_contacts
+from voxsinter.core.geometry import pair_geometry
+from voxsinter.core.measures import Measures
+from voxsinter.core.npz import json_default, read_json, read_npz, write_npz
+from voxsinter.core.progress import progress_bar
+from voxsinter.core.validation import as_float, as_int, as_rng, choice
+from voxsinter.sintering._lpr_assembly import (
+    LPRSolveError,
+    SolveInfo,
+    SolverCache,
+    assemble,
+    contact_forces,
+    direct_backend,
+    solve,
+)
+
+__all__ = [
+    "LPRBoundaryWarning",
+    "LPRRun",
+    "LPRSolveError",
+    "LPRState",
+    "LPRVelocities",
+    "lpr_velocities",
+    "sinter_lpr",
+]
+
+# "auto" solver: direct up to this many free particles, AMG-preconditioned CG above. A PARDISO
+# step at 100,000 particles takes 62 s and 5.4 GB (benchmarks/bench_lpr.py); SuperLU is 18x
+# slower than PARDISO at 10,000.
+_DIRECT_MAX = {"pardiso": 150_000, "superlu": 20_000}
+_SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
+CHECKPOINT_FORMAT = "voxsinter.lpr_checkpoint"
+CHECKPOINT_VERSION = 1
+# settings a resumed run may change (limits and display); every other one must match
+_MUTABLE_SETTINGS = ("until_vv", "max_steps", "progress", "record_every")
+_MUTABLE_PROBLEM = ("solver", "tol")  # e.g. to get past a failed solve
+_V0_NAMES = ("constant", "size", "strain")
+
+
+class LPRBoundaryWarning(RuntimeWarning):
+    """The compact's outer surface is nearing the RVE (the run stops one mean radius from it)."""
+
+
+# The compact's outer surface on each side: this quantile of the spheres' extents on that side.
+_SURFACE_QUANTILE = 0.01
+
+
+@dataclass(frozen=True, slots=True)
+class LPRVelocities:
+    """One LPR equilibrium solve.
+
+    Attributes
+    ----------
+    velocities : (n, 6) ndarray
+        (v_x, v_y, v_z, w_x, w_y, w_z) of every particle (zeros for held particles).
+    held : (n,) ndarray of bool
+        Particles held at rest (the fixed particle, one anchor per floating cluster, isolated).
+    fixed : int
+        The particle nearest the RVE centre.
+    i, j : (m,) ndarray of int64
+        Active contacts (positive weight), i < j.
+    forces : (m, 3) ndarray
+        Contact forces F_ij on i from j, F_ij = A [mu_n (dv_n + V0 e) + mu_t dv_t].
+    normal : (m, 3) ndarray
+        e_ij of the active contacts.
+    d_ij, d_ji, weight, v0 : (m,) ndarray
+        Lever arms, weights A_ij and free sintering velocities of the active contacts.
+    drag : float
+        Drag coefficient on R_i w_i (the drag moment on particle i is -drag R_i^2 w_i).
+    dissipation : float
+        Phi at the solution (>= 0).
+    force_scale : float
+        max over contacts of A_ij mu_n V0_ij (the scale of the contact forces).
+    info : SolveInfo
+        Solver diagnostics (solver, relative residual, iterations, seconds, n_unknowns).
+    assembly_seconds : float
+        Time spent on geometry, clustering and assembly.
+    """
+
+    velocities: np.ndarray
+    held: np.ndarray
+    fixed: int
+    i: np.ndarray
+    j: np.ndarray
+    forces: np.ndarray
+    normal: np.ndarray
+    d_ij: np.ndarray
+    d_ji: np.ndarray
+    weight: np.ndarray
+    v0: np.ndarray
+    drag: float
+    dissipation: float
+    force_scale: float
+    info: SolveInfo
+    assembly_seconds: float
+
+
+@dataclass(frozen=True, slots=True)
+class LPRState:
+    """One recorded state of an LPR run.
+
+    Attributes
+    ----------
+    compact : Compact
+        Particles at this state (``info["lpr_step"]`` is the step number).
+    step : int
+        Number of steps taken to reach it (0: the green compact).
+    time : float
+        Model time (units of 1 / rate).
+    dt : float
+        The step that led here (0 for step 0).
+    vv : float
+        V_V^S in the (fixed) RVE window.
+    measures : Measures
+        The sphere measures behind ``vv`` (``measures.method`` says how they were computed).
+    shrinkage : float
+        Linear shrinkage 1 - L / L_0, L the RMS distance of the particle centres from the fixed
+        particle (exactly 1 - s for a uniform contraction by s about it).
+    solve : SolveInfo or None
+        Diagnostics of the velocity solve that moved the compact here (None for step 0).
+    n_contacts : int
+        Active contacts of that solve.
+    contacts_seconds, assembly_seconds : float
+        Time spent refreshing the contact list and assembling K for that step.
+    rebuilt : bool
+        Whether the Verlet contact list was rebuilt for that step.
+    """
+
+    compact: Compact
+    step: int
+    time: float
+    dt: float
+    vv: float
+    measures: Measures
+    shrinkage: float
+    solve: SolveInfo | None = None
+    n_contacts: int = 0
+    contacts_seconds: float = 0.0
+    assembly_seconds: float = 0.0
+    rebuilt: bool = False
+
+
+# ----------------------------------------------------------------------------------------------
+# one solve
+# ----------------------------------------------------------------------------------------------
+
+
+def _v0_values(v0, rate, ri, rj, dist):
+    if callable(v0):
+        out = np.asarray(v0(ri, rj, dist), dtype=np.float64)
+        out = np.broadcast_to(out, ri.shape).astype(np.float64)
+        if not np.all(np.isfinite(out)) or np.any(out < 0):
+            raise ValueError("v0 callable must return finite values >= 0, one per contact")
+        return out
+    if v0 == "constant":
+        return np.full(ri.shape, rate)
+    if v0 == "size":
+        return rate * 0.5 * (ri + rj)
+    return rate * dist  # "strain"
+
+
+def _check_v0(v0):
+    if callable(v0):
+        return v0
+    if isinstance(v0, str):
+        return choice(v0, "v0", _V0_NAMES)
+    raise TypeError(f"v0 must be one of {_V0_NAMES} or a callable f(R_i, R_j, CDIST); got {v0!r}")
+
+
+def _pair_state(centers, radii, i, j):
+    vec = centers[j] - centers[i]
+    dist = np.sqrt(np.einsum("mk,mk->m", vec, vec))
+    safe = np.where(dist > 0, dist, 1.0)
+    normal = np.where(dist[:, None] > 0, vec / safe[:, None], 0.0)
+    geom = pair_geometry(radii[i], radii[j], dist)
+    return dist, normal, geom
+
+
+class _Problem:
+    """Fixed parameters of an LPR solve."""
+
+    __slots__ = ("center", "mu_n", "mu_t", "rate", "solver", "spin_drag", "tol", "v0", "weight")
+
+    def __init__(self, *, mu_n, mu_t, v0, rate, weight, solver, tol, spin_drag, center):
+        self.mu_n = as_float(mu_n, "mu_n", min_value=0.0, min_inclusive=False)
+        self.mu_t = as_float(mu_t, "mu_t", min_value=0.0, min_inclusive=False)
+        self.v0 = _check_v0(v0)
+        self.rate = as_float(rate, "rate", min_value=0.0)
+        self.weight = choice(weight, "weight", ("area", "none"))
+        self.solver = choice(solver, "solver", _SOLVERS)
+        if self.solver == "pardiso":
+            direct_backend("pardiso")  # a clear error now, not at the first step
+        if tol is None:
+            tol = max(1e-10, 5e-14 * self.mu_t / self.mu_n)
+        self.tol = as_float(tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False)
+        self.spin_drag = as_float(
+            spin_drag, "spin_drag", min_value=0.0, max_value=1.0, min_inclusive=False
+        )
+        self.center = center
+
+    def describe(self) -> dict:
+        """The parameters as JSON-able values (what a checkpoint must match)."""
+        if callable(self.v0):
+            raise ValueError("an LPR run with a callable v0 cannot be checkpointed")
+        return {
+            "mu_n": self.mu_n,
+            "mu_t": self.mu_t,
+            "v0": self.v0,
+            "rate": self.rate,
+            "weight": self.weight,
+            "solver": self.solver,
+            "tol": self.tol,
+            "spin_drag": self.spin_drag,
+            "center": [float(v) for v in self.center],
+        }
+
+    def velocities(self, centers, radii, i, j, *, x0=None, cache=None) -> LPRVelocities:
+        t0 = time.perf_counter()
+        n = len(radii)
+        dist, normal, geom = _pair_state(centers, radii, i, j)
+        if self.weight == "area":
+            w = np.where(geom.overlapping, geom.contact_area, 0.0)
+        else:
+            w = geom.overlapping.astype(np.float64)
+        act = w > 0
+        i, j, dist, normal, w = i[act], j[act], dist[act], normal[act], w[act]
+        d_ij, d_ji = geom.d_ij[act], geom.d_ji[act]
+        v0 = _v0_values(self.v0, self.rate, radii[i], radii[j], dist)
+        # boundary conditions: one anchor per connected cluster, isolated particles held
+        r2 = np.sum((centers - self.center) ** 2, axis=1)
+        fixed = int(np.argmin(r2)) if n else -1
+        held = np.ones(n, dtype=bool)
+        if len(i):
+            g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+            _, lab = connected_components(g, directed=False)
+            deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+            held = deg == 0
+            order = np.lexsort((r2, lab))  # by cluster, then distance to the RVE centre
+            first = np.ones(n, dtype=bool)
+            first[1:] = lab[order][1:] != lab[order][:-1]
+            held[order[first]] = True
+        free = ~held
+        # rotational drag (proximal regulariser), in the scaled unknowns w' = R w
+        if len(i):
+            cdrag = self.spin_drag * min(self.mu_n, self.mu_t) * float(np.median(w))
+        else:
+            cdrag = 0.0
+        K, b, _ = assemble(
+            n,
+            i,
+            j,
+            normal,
+            d_ij,
+            d_ji,
+            w,
+            v0,
+            mu_n=self.mu_n,
+            mu_t=self.mu_t,
+            free=free,
+            drag=cdrag,
+            length=radii,
+        )
+        nf = int(free.sum())
+        solver = self.solver
+        if solver == "auto":
+            solver = "direct" if nf <= _DIRECT_MAX[direct_backend("direct")] else "amg"
+        xg = None
+        if x0 is not None and nf:
+            xs = np.array(x0, dtype=np.float64)
+            xs[:, 3:] *= radii[:, None]
+            xg = xs[free].reshape(-1)
+        t1 = time.perf_counter()
+        x, info = solve(
+            K,
+            b,
+            solver=solver,
+            tol=self.tol,
+            x0=xg,
+            centers=centers[free],
+            cache=cache,
+            length=radii[free],
+            key=hash(free.tobytes()),
+        )
+        u = np.zeros((n, 6))
+        u[free] = x.reshape(nf, 6)
+        u[:, 3:] /= radii[:, None]
+        drag = cdrag
+        forces = contact_forces(u, i, j, normal, d_ij, d_ji, w, v0, mu_n=self.mu_n, mu_t=self.mu_t)
+        phi = _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, self.mu_n, self.mu_t)
+        fscale = float(np.max(w * self.mu_n * v0)) if len(i) else 0.0
+        return LPRVelocities(
+            velocities=u,
+            held=held,
+            fixed=fixed,
+            i=i,
+            j=j,
+            forces=forces,
+            normal=normal,
+            d_ij=d_ij,
+            d_ji=d_ji,
+            weight=w,
+            v0=v0,
+            drag=drag,
+            dissipation=phi,
+            force_scale=fscale,
+            info=info,
+            assembly_seconds=t1 - t0,
+        )
+
+
+def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t):
+    from voxsinter.sintering._lpr_assembly import relative_velocity
+
+    if len(i) == 0:
+        return 0.0
+    dv = relative_velocity(u, i, j, normal, d_ij, d_ji)
+    dvn = np.einsum("mk,mk->m", dv, normal)
+    dvt = dv - dvn[:, None] * normal
+    phi = 0.5 * np.sum(w * (mu_n * (dvn + v0) ** 2 + mu_t * np.einsum("mk,mk->m", dvt, dvt)))
+    return float(phi)
+
+
+def lpr_velocities(
+    compact: Compact,
+    *,
+    mu_n=0.1,
+    mu_t=0.01,
+    v0="size",
+    rate=1.0,
+    weight="area",
+    solver="auto",
+    tol=None,
+    spin_drag=1e-8,
+) -> LPRVelocities:
+    """Solve the LPR equilibrium velocities of a compact once (no time stepping).
+
+    Parameters
+    ----------
+    compact : Compact
+        Particles; contacts are the pairs with a proper contact disc.
+    mu_n, mu_t : float
+        Normal and tangential contact viscosities (> 0).
+    v0 : {"size", "constant", "strain"} or callable
+        Free sintering velocity V0_ij: rate (R_i + R_j)/2 ("size", default), rate ("constant"),
+        rate CDIST ("strain"), or ``v0(R_i, R_j, CDIST) -> (m,) array`` (finite, >= 0).
+    rate : float
+        Scale of V0 (sets the unit of time).
+    weight : {"area", "none"}
+        Weight contacts by their area A_ij = pi a_ij^2, or by 1.
+    solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
+        "direct": the fastest direct solver installed, MKL PARDISO (optional package pypardiso,
+        ``pip install 'voxsinter[fast]'``) or else scipy's SuperLU; "pardiso" / "superlu" to
+        choose. "cg": block-Jacobi CG; "amg": CG preconditioned by smoothed-aggregation AMG.
+        "auto": direct up to 150,000 free particles with PARDISO (20,000 with SuperLU), AMG
+        above (measured: the direct solvers beat both CG variants at 1,000 and 10,000).
+    tol : float, optional
+        Required relative residual ||K u - b|| / ||b||. Default 1e-10, loosened to
+        5e-14 mu_t / mu_n above mu_t / mu_n = 2,000: float64 cannot do better, the residual a
+        direct solve reaches grows like eps times that ratio (measured 1.8e-10 at 1e5 and
+        1.8e-9 at 1e6 on a 1,000-sphere packing, benchmarks/bench_stress.py).
+    spin_drag : float
+        Relative rotational drag that fixes the mechanisms (module docstring).
+
+    Returns
+    -------
+    LPRVelocities
+
+    Raises
+    ------
+    LPRSolveError
+        (a RuntimeError) the solve failed: residual above ``tol`` or non-finite velocities.
+
+    Notes
+    -----
+    K u = b minimises Phi = 1/2 sum A [mu_n (dv.e + V0)^2 + mu_t |dv_t|^2],
+    so every particle is in equilibrium: sum_j F_ij = 0 and sum_j d_ij e_ij x F_ij = c_i w_i
+    (the tiny rotational drag, module docstring).
+    With ``v0="strain"`` the uniform contraction v_i = -rate (x_i - x_f) about the fixed
+    particle f, w = 0, gives dv = -rate CDIST e_ij = -V0 e_ij at every contact: every force and
+    Phi vanish, so (Phi >= 0, K definite) it is the unique solution.
+
+    Examples
+    --------
+    >>> import voxsinter as vs
+    >>> c = vs.Compact([[0.6, 0.6, 0.6], [0.8, 0.6, 0.6]], [0.11, 0.11])
+    >>> sol = lpr_velocities(c, v0="constant", rate=0.5)
+    >>> sol.fixed, round(float(sol.velocities[1, 0]), 12)  # approaches the fixed one at V0
+    (0, -0.5)
+    """
+    if not isinstance(compact, Compact):
+        raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
+    prob = _Problem(
+        mu_n=mu_n,
+        mu_t=mu_t,
+        v0=v0,
+        rate=rate,
+        weight=weight,
+        solver=solver,
+        tol=tol,
+        spin_drag=spin_drag,
+        center=compact.rve.mean(axis=0),
+    )
+    c = find_contacts(compact.centers, compact.radii)
+    return prob.velocities(compact.centers, compact.radii, c.i, c.j)
+
+
+# ----------------------------------------------------------------------------------------------
+# measures of the RVE
+# ----------------------------------------------------------------------------------------------
+
+
+def _measure_method(requested: str) -> str:
+    if requested != "auto":
+        return requested
+    if importlib.util.find_spec("voxsinter.measure.spheres.sampling") is None:
+        return "fallback"
+    if importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None:
+        return "exact"
+    return "qmc"
+
+
+def _fallback_vv(compact: Compact, n_points: int, rng) -> Measures:
+    """V_V^S by scrambled Sobol points in the RVE (used only when voxsinter.measure.spheres.sampling is absent)."""
+    from scipy.spatial import cKDTree
+    from scipy.stats import qmc
+
+    lo, hi = compact.rve
+    m = int(2 ** np.ceil(np.log2(max(n_points, 2))))
+    pts = lo + (hi - lo) * qmc.Sobol(3, scramble=True, seed=rng).random(m)
+    inside = np.zeros(m, dtype=bool)
+    if compact.n:
+        tree = cKDTree(compact.centers)
+        ptree = cKDTree(pts)
+        dm = ptree.sparse_distance_matrix(tree, float(compact.radii.max()), output_type="ndarray")
+        hit = dm["v"] < compact.radii[dm["j"]]
+        inside[dm["i"][hit]] = True
+    p = inside.mean()
+    return Measures(
+        vv=float(p),
+        sv_ss=np.nan,
+        sv_sv=np.nan,
+        vv_err=float(np.sqrt(p * (1 - p) / m)),
+        method="qmc-vv",
+        n_points=m,
+    )
+
+
+def _measure(compact: Compact, method: str, n_points: int, rng) -> Measures:
+    if method == "fallback":
+        return _fallback_vv(compact, n_points, rng)
+    from voxsinter.measure.spheres.sampling import sphere_measures
+
+    if method == "exact":
+        return sphere_measures(compact, method="exact")
+    return sphere_measures(compact, method=method, n_points=n_points, rng=rng)
+
+
+# ----------------------------------------------------------------------------------------------
+# volume-conserving radii
+# ----------------------------------------------------------------------------------------------
+
+
+def own_volumes(radii, i, j, dist) -> np.ndarray:
+    """(n,) volume of each ball minus its caps beyond the radical planes of its contacts.
+
+    Notes
+    -----
+    V_i = 4/3 pi R_i^3 - sum_j pi h_i^2 (3 R_i - h_i) / 3 with h_i = R_i - d_ij over the pairs
+    with a proper contact disc; regions shared by three or more balls are not corrected for.
+    """
+    geom = pair_geometry(radii[i], radii[j], dist)
+    ov = geom.overlapping
+    n = len(radii)
+    caps = np.bincount(i[ov], weights=geom.cap_volume_i[ov], minlength=n)
+    caps += np.bincount(j[ov], weights=geom.cap_volume_j[ov], minlength=n)
+    return 4.0 / 3.0 * np.pi * radii**3 - caps
+
+
+def _conserve_radii(radii, i, j, dist, target, *, iters=50, rtol=1e-12):
+    """Radii whose own volumes equal ``target`` (Jacobi-Newton sweeps, others held fixed)."""
+    r = radii.copy()
+    n = len(r)
+    for _ in range(iters):
+        geom = pair_geometry(r[i], r[j], dist)
+        ov = geom.overlapping
+        vol = 4.0 / 3.0 * np.pi * r**3
+        vol -= np.bincount(i[ov], weights=geom.cap_volume_i[ov], minlength=n)
+        vol -= np.bincount(j[ov], weights=geom.cap_volume_j[ov], minlength=n)
+        err = target - vol
+        if np.max(np.abs(err) / target) < rtol:
+            break
+        # dV/dR_i = 4 pi R^2 - sum [pi h^2 + pi a^2 (1 - R_i / D)] (d d_ij / d R_i = R_i / D)
+        a2 = geom.contact_radius**2
+        dsafe = np.where(dist > 0, dist, 1.0)
+        gi = np.pi * geom.cap_height_i**2 + np.pi * a2 * (1 - r[i] / dsafe)
+        gj = np.pi * geom.cap_height_j**2 + np.pi * a2 * (1 - r[j] / dsafe)
+        der = 4.0 * np.pi * r**2
+        der -= np.bincount(i[ov], weights=gi[ov], minlength=n)
+        der -= np.bincount(j[ov], weights=gj[ov], minlength=n)
+        der = np.maximum(der, 0.1 * np.pi * r**2)
+        step = np.clip(err / der, -0.1 * r, 0.1 * r)
+        r = r + step
+    return r
+
+
+# ----------------------------------------------------------------------------------------------
+# the run
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Settings:
+    until_vv: float
+    max_steps: int
+    dt: float | None
+    max_move: float
+    skin: float
+    conserve_volume: bool
+    measure: str
+    n_points: int
+    record_every: int
+    progress: bool
+    extra: dict = field(default_factory=dict)
+
+
+class LPRRun:
+    """A Local Particle Rearrangement run: an iterable, resumable sequence of :class:`LPRState`.
+
+    Made by :func:`sinter_lpr`. Iterating yields the recorded states and, while the run has not
+    stopped, steps on until it does; :meth:`resume` continues a stopped run with new limits.
+
+    Attributes
+    ----------
+    states : list of LPRState
+        Recorded states (every ``record_every``-th step, plus the first and the last).
+    last : LPRState
+        The latest good state.
+    status : str
+        "running", "until_vv", "max_steps", "stalled" (nothing moves), "boundary" (the compact's
+        outer surface came within one mean radius of the RVE) or "error" (a solve failed; see
+        ``error``).
+    error : Exception or None
+        The :class:`LPRSolveError` that stopped the run, if any.
+    velocities : (n, 6) ndarray or None
+        Velocities of the last solve (the warm start of the next one).
+    measure_method : str
+        How V_V^S is measured ("exact", "qmc" or "qmc-vv" when voxsinter.measure.spheres.sampling is absent).
+    """
+
+    def __init__(
+        self,
+        compact: Compact,
+        problem: _Problem,
+        settings: _Settings,
+        rng,
+        *,
+        checkpoint=None,
+        checkpoint_every=300.0,
+    ):
+        self._prob = problem
+        self._set = settings
+        self._rng = rng
+        self.status = "running"
+        self.error = None
+        self.velocities = None
+        self.measure_method = _measure_method(settings.measure)
+        self._cache = SolverCache()
+        self._pairs = None
+        self._ref = None  # centres / radii at the last contact rebuild
+        self._time = 0.0
+        self._step = 0
+        self._warned = False
+        n = compact.n
+        self._n = n
+        self._green_digest = _digest(compact)
+        c = find_contacts(compact.centers, compact.radii)
+        self._target = own_volumes(compact.radii, c.i, c.j, c.dist) if n else np.zeros(0)
+        r2 = np.sum((compact.centers - problem.center) ** 2, axis=1)
+        self._fixed = int(np.argmin(r2)) if n else -1
+        self._L0 = self._rms(compact.centers)
+        self._margin0 = self._margin(compact)
+        # stop one mean radius from the RVE: the surface layer is looser
+        self._stop_margin = float(np.mean(compact.radii)) if n else 0.0
+        self._check_boundary = self._margin0 > self._stop_margin
+        self._current = self._record_state(compact, 0.0, None, 0, 0.0, 0.0, False)
+        self.states = [self._current]
+        self.history = [_history_row(self._current)]
+        self._set_checkpoint(checkpoint, checkpoint_every)
+
+    def _set_checkpoint(self, path, every):
+        self._checkpoint = None if path is None else Path(path)
+        self._checkpoint_every = as_float(every, "checkpoint_every", min_value=0.0)
+        self._last_save = time.monotonic()
+        if self._checkpoint is not None:
+            self._prob.describe()  # a callable v0 is refused before the first step
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _rms(self, centers):
+        if self._n < 2:
+            return 0.0
+        return float(np.sqrt(np.mean(np.sum((centers - centers[self._fixed]) ** 2, axis=1))))
+
+    @staticmethod
+    def _margin(compact):
+        """Distance from the RVE to the compact's outer surface (see the module notes)."""
+        if compact.n == 0:
+            return -np.inf
+        x, r = compact.centers, compact.radii[:, None]
+        lo = np.quantile(x - r, _SURFACE_QUANTILE, axis=0, method="lower")
+        hi = np.quantile(x + r, 1.0 - _SURFACE_QUANTILE, axis=0, method="higher")
+        return float(min(np.min(compact.rve[0] - lo), np.min(hi - compact.rve[1])))
+
+    def _record_state(self, compact, dt, info, ncont, tc, ta, rebuilt):
+        meas = _measure(compact, self.measure_method, self._set.n_points, self._rng)
+        shrink = 1.0 - self._rms(compact.centers) / self._L0 if self._L0 > 0 else 0.0
+        return LPRState(
+            compact=compact,
+            step=self._step,
+            time=self._time,
+            dt=dt,
+            vv=float(meas.vv),
+            measures=meas,
+            shrinkage=float(shrink),
+            solve=info,
+            n_contacts=ncont,
+            contacts_seconds=tc,
+            assembly_seconds=ta,
+            rebuilt=rebuilt,
+        )
+
+    @property
+    def last(self) -> LPRState:
+        return self._current
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def __repr__(self) -> str:
+        s = self._current
+        return (
+            f"LPRRun(status={self.status!r}, step={s.step}, time={s.time:.4g}, "
+            f"vv={s.vv:.4f}, states={len(self.states)})"
+        )
+
+    def _done(self) -> bool:
+        if self.status != "running":
+            return True
+        if self._current.vv >= self._set.until_vv:
+            self.status = "until_vv"
+        elif self._step >= self._set.max_steps:
+            self.status = "max_steps"
+        return self.status != "running"
+
+    # -- stepping --------------------------------------------------------------------------
+    def step(self) -> LPRState:
+        """Take one time step (even past the stop limits) and return the new state.
+
+        Raises
+        ------
+        LPRSolveError
+            The velocity solve failed; the run keeps its last good state, ``status`` becomes
+            "error" and the exception carries ``.run`` (this run).
+        """
+        s = self._set
+        comp = self._current.compact
+        x, r = comp.centers, comp.radii
+        t0 = time.perf_counter()
+        rebuilt = False
+        if self._pairs is None or self._needs_rebuild(x, r):
+            c = find_contacts(x, r, skin=s.skin)
+            self._pairs = (c.i, c.j)
+            self._ref = (x.copy(), r.copy())
+            rebuilt = True
+        i, j = self._pairs
+        tc = time.perf_counter() - t0
+        try:
+            sol = self._prob.velocities(x, r, i, j, x0=self.velocities, cache=self._cache)
+        except LPRSolveError as exc:
+            self.status = "error"
+            self.error = exc
+            exc.run = self
+            raise
+        u = sol.velocities
+        speed = np.sqrt(np.sum(u[:, :3] ** 2, axis=1)) / r
+        vmax = float(speed.max()) if len(speed) else 0.0
+        if not vmax > 0:
+            self.status = "stalled"
+            if self.states[-1] is not self._current:
+                self.states.append(self._current)
+            return self._current
+        dt = s.max_move / vmax
+        if s.dt is not None:
+            dt = min(dt, s.dt)
+        xn = x + dt * u[:, :3]
+        rn = r
+        if s.conserve_volume:
+            ci, cj = self._pairs
+            dist = np.sqrt(np.sum((xn[cj] - xn[ci]) ** 2, axis=1))
+            rn = _conserve_radii(r, ci, cj, dist, self._target)
+        self.velocities = u
+        self._time += dt
+        self._step += 1
+        info = dict(comp.info)
+        info["lpr_step"] = self._step
+        new = comp.replace(centers=xn, radii=rn, info=info)
+        keep = self._step % s.record_every == 0
+        state = self._record_state(new, dt, sol.info, len(sol.i), tc, sol.assembly_seconds, rebuilt)
+        self._current = state
+        if keep:
+            self.states.append(state)
+        if self._check_boundary:
+            margin = self._margin(new)
+            if margin < self._stop_margin:
+                self.status = "boundary"
+            elif margin < 0.5 * (self._margin0 + self._stop_margin) and not self._warned:
+                self._warned = True
+                warnings.warn(
+                    f"LPR step {self._step}: the compact's outer surface is {margin:.3g} from "
+                    f"the RVE (green: {self._margin0:.3g}); the run stops at one mean radius "
+                    f"({self._stop_margin:.3g})",
+                    LPRBoundaryWarning,
+                    stacklevel=3,
+                )
+        if not keep and (self.status != "running" or self._done()):
+            self.states.append(state)
+        if self.states[-1] is state:
+            self.history.append(_history_row(state))
+        if self._checkpoint is not None:
+            ending = self.status != "running" or self._limit_reached()
+            if ending or time.monotonic() - self._last_save >= self._checkpoint_every:
+                self.save_checkpoint(self._checkpoint)
+        return state
+
+    def _limit_reached(self) -> bool:
+        return self._current.vv >= self._set.until_vv or self._step >= self._set.max_steps
+
+    # -- checkpoints -----------------------------------------------------------------------
+    def save_checkpoint(self, path) -> Path:
+        """Write everything needed to continue this run to an ``.npz`` file (atomically).
+
+        :func:`sinter_lpr` with ``checkpoint=path, resume=True`` continues from it and reaches
+        the same states, bit for bit, as a run that was never stopped.
+        """
+        path = Path(path)
+        cur = self._current
+        comp = cur.compact
+        meta = {
+            "problem": self._prob.describe(),
+            "settings": _settings_dict(self._set),
+            "green_digest": self._green_digest,
+            "step": self._step,
+            "time": self._time,
+            "status": self.status,
+            "warned": self._warned,
+            "rng": self._rng.bit_generator.state,
+            "current": {
+                "dt": cur.dt,
+                "vv": cur.vv,
+                "shrinkage": cur.shrinkage,
+                "measures": dataclasses.asdict(cur.measures),
+                "solve": None if cur.solve is None else dataclasses.asdict(cur.solve),
+                "n_contacts": cur.n_contacts,
+                "contacts_seconds": cur.contacts_seconds,
+                "assembly_seconds": cur.assembly_seconds,
+                "rebuilt": cur.rebuilt,
+            },
+            "compact_info": comp.info,
+            "history": self.history,
+        }
+        empty = np.zeros(0)
+        arrays = {
+            "centers": comp.centers,
+            "radii": comp.radii,
+            "box": comp.box,
+            "rve": comp.rve,
+            "target": self._target,
+            "velocities": empty if self.velocities is None else self.velocities,
+            "pairs_i": empty if self._pairs is None else self._pairs[0],
+            "pairs_j": empty if self._pairs is None else self._pairs[1],
+            "ref_centers": empty if self._ref is None else self._ref[0],
+            "ref_radii": empty if self._ref is None else self._ref[1],
+        }
+        text = json.dumps(meta, default=json_default, allow_nan=True)
+        write_npz(
+            path,
+            CHECKPOINT_FORMAT,
+            CHECKPOINT_VERSION,
+            meta=np.str_(text),
+            has_velocities=np.bool_(self.velocities is not None),
+            has_pairs=np.bool_(self._pairs is not None),
+            **arrays,
+        )
+        self._last_save = time.monotonic()
+        return path
+
+    @classmethod
+    def _from_checkpoint(cls, path, green, problem, settings, rng, every):
+        meta, arr = _read_checkpoint(path)
+        if meta["green_digest"] != _digest(green):
+            raise ValueError(f"checkpoint {path} was written by a run of another green compact")
+        mine = json.loads(json.dumps(problem.describe()))
+        theirs = dict(meta["problem"])
+        for k in _MUTABLE_PROBLEM:
+            mine.pop(k), theirs.pop(k)
+        if theirs != mine:
+            raise ValueError(
+                f"checkpoint {path} was written with other LPR parameters: "
+                f"{meta['problem']} (this call: {problem.describe()})"
+            )
+        mine = _settings_dict(settings)
+        for k, v in meta["settings"].items():
+            if k not in _MUTABLE_SETTINGS and mine.get(k) != v:
+                raise ValueError(
+                    f"checkpoint {path} was written with {k}={v!r}; this call has {mine.get(k)!r}"
+                )
+        # everything that follows from the green compact is derived again, as in a new run
+        run = cls(green, problem, settings, rng, checkpoint=path, checkpoint_every=every)
+        rng.bit_generator.state = meta["rng"]
+        run.velocities = arr["velocities"] if arr["has_velocities"] else None
+        run._pairs = (arr["pairs_i"], arr["pairs_j"]) if arr["has_pairs"] else None
+        run._ref = (arr["ref_centers"], arr["ref_radii"]) if arr["has_pairs"] else None
+        run._time, run._step, run._warned = meta["time"], meta["step"], meta["warned"]
+        cur = meta["current"]
+        comp = Compact(
+            arr["centers"], arr["radii"], box=arr["box"], rve=arr["rve"], info=meta["compact_info"]
+        )
+        run._current = LPRState(
+            compact=comp,
+            step=run._step,
+            time=run._time,
+            dt=cur["dt"],
+            vv=cur["vv"],
+            measures=Measures(**cur["measures"]),
+            shrinkage=cur["shrinkage"],
+            solve=None if cur["solve"] is None else SolveInfo(**cur["solve"]),
+            n_contacts=cur["n_contacts"],
+            contacts_seconds=cur["contacts_seconds"],
+            assembly_seconds=cur["assembly_seconds"],
+            rebuilt=cur["rebuilt"],
+        )
+        run.states = [run._current]
+        run.history = meta["history"]
+        if meta["status"] == "boundary":
+            run.status = "boundary"
+        return run
+
+    def _needs_rebuild(self, x, r) -> bool:
+        x0, r0 = self._ref
+        disp = np.sqrt(np.max(np.sum((x - x0) ** 2, axis=1))) if len(x) else 0.0
+        grow = float(np.max(r - r0)) if len(r) else 0.0
+        return 2.0 * (disp + max(grow, 0.0)) > self._set.skin
+
+    def __iter__(self):
+        yield from list(self.states)
+        if self._done():
+            return
+        bar = progress_bar(
+            total=self._set.max_steps, desc="LPR", enabled=self._set.progress, unit="step"
+        )
+        bar.update(self._step)
+        try:
+            while not self._done():
+                before = len(self.states)
+                st = self.step()
+                bar.update(1)
+                if self._set.progress:
+                    bar.set_postfix(vv=f"{st.vv:.4f}")
+                if len(self.states) > before:
+                    yield self.states[-1]
+        finally:
+            bar.close()
+
+    def run(self) -> LPRRun:
+        """Step until a stop condition holds; returns the run."""
+        for _ in self:
+            pass
+        return self
+
+    def resume(self, *, until_vv=None, max_steps=None) -> LPRRun:
+        """Continue a stopped run with new limits (``max_steps`` counts from step 0).
+
+        A run stopped by an error restarts from its last good state (the failed step is retried,
+        so change something first, e.g. ``run.set_solver("direct")``).
+        """
+        if until_vv is not None:
+            self._set.until_vv = as_float(until_vv, "until_vv", min_value=0.0, max_value=1.0)
+        if max_steps is not None:
+            self._set.max_steps = as_int(max_steps, "max_steps", min_value=0)
+        if self.status != "boundary":
+            self.status = "running"
+            self.error = None
+        return self.run()
+
+    def set_solver(self, solver: str, *, tol=None) -> None:
+        """Change the solver (and tolerance) for the following steps."""
+        self._prob.solver = choice(solver, "solver", _SOLVERS)
+        if self._prob.solver == "pardiso":
+            direct_backend("pardiso")
+        self._cache.clear()
+        if tol is not None:
+            self._prob.tol = as_float(
+                tol, "tol", min_value=0.0, max_value=1e-2, min_inclusive=False
+            )
+
+
+def _settings_dict(settings: _Settings) -> dict:
+    return {k: v for k, v in dataclasses.asdict(settings).items() if k != "extra"}
+
+
+def _digest(compact: Compact) -> str:
+    h = hashlib.sha256()
+    for a in (compact.centers, compact.radii, compact.rve):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def _history_row(state: LPRState) -> dict:
+    m = state.measures
+    return {
+        "step": state.step,
+        "time": state.time,
+        "vv": state.vv,
+        "sss": float(m.sss) if np.isfinite(m.sv_ss) else None,
+        "shrinkage": state.shrinkage,
+    }
+
+
+def _read_checkpoint(path):
+    """(meta, arrays) of an LPR checkpoint; refuses other, newer or corrupt files."""
+    arrays = read_npz(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "LPR checkpoint")
+    try:
+        meta = read_json(path, arrays.pop("meta"), "LPR checkpoint")
+        for k in ("pairs_i", "pairs_j"):
+            arrays[k] = arrays[k].astype(np.int64)
+    except KeyError as exc:
+        raise ValueError(f"{path} is not a readable voxsinter LPR checkpoint file: {exc}") from None
+    return meta, arrays
+
+
+def sinter_lpr(
+    compact: Compact,
+    *,
+    mu_n=0.1,
+    mu_t=0.01,
+    v0="size",
+    rate=1.0,
+    weight="area",
+    until_vv=0.95,
+    max_steps=10_000,
+    dt=None,
+    max_move=0.01,
+    skin=None,
+    conserve_volume=False,
+    solver="auto",
+    tol=None,
+    spin_drag=1e-8,
+    measure="auto",
+    n_points=2**16,
+    record_every=1,
+    lazy=False,
+    rng=None,
+    progress=False,
+    checkpoint=None,
+    checkpoint_every=300.0,
+    resume=False,
+) -> LPRRun:
+    """Sinter a compact by Local Particle Rearrangement (viscous contacts, explicit steps).
+
+    Parameters
+    ----------
+    compact : Compact
+        The green compact; the RVE window stays fixed while the particles move.
+    mu_n, mu_t : float
+        Normal and tangential viscosities (> 0).
+    v0 : {"size", "constant", "strain"} or callable
+        Free sintering velocity (see :func:`lpr_velocities`); default "size".
+    rate : float
+        Scale of V0; time is in units of 1 / rate.
+    weight : {"area", "none"}
+        Contact weights: contact area or 1.
+    until_vv : float
+        Stop once V_V^S in the RVE reaches this value.
+    max_steps : int
+        Stop after this many steps.
+    dt : float, optional
+        Upper bound of the time step; by default only ``max_move`` sets it.
+    max_move : float
+        No particle moves more than this fraction of its radius in one step.
+    skin : float, optional
+        Verlet skin of the contact list (default a quarter of the median radius); the list is
+        rebuilt once twice the largest displacement (plus radius growth) since the last build
+        exceeds it, so pairs approaching from up to ``skin`` apart join as they touch.
+    conserve_volume : bool
+        After each move, grow every radius so that its own volume (ball minus caps beyond its
+        radical planes, :func:`own_volumes`) stays at its green value.
+    solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
+        Linear solver (see :func:`lpr_velocities`); CG and AMG start from the previous step's
+        velocities, and AMG keeps its hierarchy while it still converges fast. (Reusing an old
+        factor as the CG preconditioner does not pay here: along the near-mechanisms, stiff
+        only through the tiny drag, K changes too much per step.)
+    tol : float, optional
+        Required relative residual of every solve (default: see :func:`lpr_velocities`).
+    spin_drag : float
+        Relative rotational drag fixing the mechanisms (module docstring).
+    measure : {"auto", "exact", "qmc", "mc"}
+        How V_V^S is measured with ``vs.sphere_measures``; "auto" picks "exact" when
+        voxsinter.measure.spheres.exact is installed, else "qmc" (chosen when the run is made).
+    n_points : int
+        Points for the "qmc" / "mc" measures.
+    record_every : int
+        Keep every k-th state in ``run.states`` (the first and last are always kept).
+    lazy : bool
+        Return the run before stepping (iterate over it or call ``run.run()``).
+    rng : Generator, int or None
+        Randomness of the measures (the mechanics is deterministic).
+    progress : bool
+        Show a progress bar.
+    checkpoint : path, optional
+        Write the run's whole state to this ``.npz`` file (atomically) every
+        ``checkpoint_every`` seconds of wall time and when the run stops.
+    checkpoint_every : float
+        Seconds between checkpoints (0: after every step).
+    resume : bool
+        Continue from ``checkpoint`` if that file exists (else start from green). The compact and
+        every parameter but ``until_vv``, ``max_steps``, ``record_every``, ``progress``,
+        ``solver`` and ``tol`` must be those of the run that wrote it (ValueError otherwise);
+        with the same solver and tol the states reached are bit-identical to those of a run
+        never stopped (another solver agrees to its tolerance). A resumed run's ``states``
+        start at the checkpoint; ``run.history`` lists (step, time, vv, sss, shrinkage) of every
+        recorded state since green.
+
+    Returns
+    -------
+    LPRRun
+
+    Raises
+    ------
+    LPRSolveError
+        A velocity solve failed (residual above ``tol`` or non-finite velocities); the exception's
+        ``.run`` is the run, whose ``last`` state is the last good one.
+
+    Notes
+    -----
+    Each step: refresh the contact list if needed, re-evaluate the geometry of the listed pairs,
+    solve K u = b (warm-started from the previous velocities), take
+    dt = max_move / max_i(|v_i| / R_i) (capped by ``dt``) and move x_i += v_i dt.
+
+    Examples
+    --------
+    >>> import numpy as np, voxsinter as vs
+    >>> g = np.arange(3) * 0.18 + 0.42
+    >>> x = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    >>> run = vs.sinter_lpr(vs.Compact(x, np.full(27, 0.1)), until_vv=1.0, max_steps=3,
+    ...                     measure="qmc", n_points=1024, rng=0)
+    >>> run.status, len(run.states), run.last.step
+    ('max_steps', 4, 3)
+    >>> bool(run.last.shrinkage > 0)
+    True
+    """
+    if not isinstance(compact, Compact):
+        raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
+    prob = _Problem(
+        mu_n=mu_n,
+        mu_t=mu_t,
+        v0=v0,
+        rate=rate,
+        weight=weight,
+        solver=solver,
+        tol=tol,
+        spin_drag=spin_drag,
+        center=compact.rve.mean(axis=0),
+    )
+    if skin is None:
+        skin = 0.25 * float(np.median(compact.radii)) if compact.n else 0.0
+    settings = _Settings(
+        until_vv=as_float(until_vv, "until_vv", min_value=0.0, max_value=1.0),
+        max_steps=as_int(max_steps, "max_steps", min_value=0),
+        dt=None if dt is None else as_float(dt, "dt", min_value=0.0, min_inclusive=False),
+        max_move=as_float(max_move, "max_move", min_value=0.0, max_value=1.0, min_inclusive=False),
+        skin=as_float(skin, "skin", min_value=0.0),
+        conserve_volume=bool(conserve_volume),
+        measure=choice(measure, "measure", ("auto", "exact", "qmc", "mc")),
+        n_points=as_int(n_points, "n_points", min_value=1),
+        record_every=as_int(record_every, "record_every", min_value=1),
+        progress=bool(progress),
+    )
+    if resume and checkpoint is None:
+        raise ValueError("resume=True needs a checkpoint path")
+    if resume and Path(checkpoint).exists():
+        run = LPRRun._from_checkpoint(
+            checkpoint, compact, prob, settings, as_rng(rng), checkpoint_every
+        )
+    else:
+        run = LPRRun(
+            compact,
+            prob,
+            settings,
+            as_rng(rng),
+            checkpoint=checkpoint,
+            checkpoint_every=checkpoint_every,
+        )
+    if not lazy:
+        run.run()
+    return run

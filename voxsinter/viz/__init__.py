@@ -1,0 +1,1 @@
+"""Figures (matplotlib, no pyplot state) and 3-D views (pyvista)."""

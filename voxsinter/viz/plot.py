@@ -1,0 +1,430 @@
+"""matplotlib figures: tessellated sections, SAF-CA maps (2-D and 3-D), peak paths.
+
+Every function takes an optional matplotlib ``Axes`` and returns the ``Figure`` it drew on. When no
+axes are given a new ``matplotlib.figure.Figure`` is made directly (not through pyplot), so
+nothing here touches pyplot's global state or the backend; save the figure with
+``fig.savefig(path)``. Add new figure functions at the end of this module in the same shape.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "plot_peak_path",
+    "plot_saf_ca_map",
+    "plot_saf_ca_map_3d",
+    "plot_section_cells",
+]
+
+
+def _figure_axes(ax, *, projection=None, figsize=(5.5, 4.5)):
+    """(figure, axes): the given axes and their figure, or a fresh pyplot-free figure."""
+    if ax is not None:
+        if projection == "3d" and getattr(ax, "name", "") != "3d":
+            raise ValueError("ax must be a 3-D Axes (projection='3d') for this plot")
+        return ax.figure, ax
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.add_subplot(projection=projection) if projection else fig.add_subplot()
+    return fig, ax
+
+
+def _check_map(m):
+    from voxsinter.measure.image.tessellation import SafCaMap
+
+    if not isinstance(m, SafCaMap):
+        raise TypeError(f"m must be a SafCaMap (from vs.saf_ca_map), got {type(m).__name__}")
+
+
+def _isopores(ax, ca_edges, levels, saf_min=0.0):
+    """Isopore lines PA/SA = c: SAF = 1 - c / (CA/SA), drawn over log10(CA/SA)."""
+    x = np.linspace(ca_edges[0], ca_edges[-1], 200)
+    if levels is None:
+        lo, hi = int(np.floor(ca_edges[0])), int(np.ceil(ca_edges[-1]))
+        levels = [10.0**k for k in range(lo, hi + 1)]
+    for c in levels:
+        saf = 1.0 - c / 10.0**x
+        keep = saf >= saf_min
+        if keep.sum() < 2:
+            continue
+        ax.plot(x[keep], saf[keep], color="0.35", lw=0.8, ls="--")
+        ax.annotate(
+            f"PA/SA={c:.0e}",
+            (x[keep][0], saf[keep][0]),
+            fontsize=6,
+            color="0.3",
+            ha="left",
+            va="bottom",
+            rotation=80,
+        )
+
+
+def plot_section_cells(section, cells=None, *, ax=None, spacing=None, connectivity=1, title=None):
+    """A section with its SKIZ cell outlines over the pores.
+
+    Parameters
+    ----------
+    section : (H, W) array_like of bool
+        Solid image, True = solid.
+    cells : CellTable, optional
+        `vs.tessellate` of this section (its ``cell_labels`` are drawn); computed when omitted
+        (with ``spacing`` and ``connectivity``).
+    ax : matplotlib Axes, optional
+    spacing, connectivity
+        Passed to `vs.tessellate` when ``cells`` is omitted.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    Pores black, solid light grey; cells whose pore touches the section edge (left out of the
+    statistics) tinted; cell boundaries (pixels with a 4-neighbour in another cell) in red.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from voxsinter.viz.plot import plot_section_cells
+    >>> section = np.ones((30, 30), bool)
+    >>> section[5::10, 5::10] = False
+    >>> fig = plot_section_cells(section)
+    >>> fig.savefig("cells.png")  # doctest: +SKIP
+    """
+    from voxsinter.measure.image.tessellation import CellTable, _as_section, tessellate
+
+    solid = _as_section(section)
+    if cells is None:
+        cells = tessellate(solid, spacing=spacing, connectivity=connectivity)
+    elif not isinstance(cells, CellTable):
+        raise TypeError(f"cells must be a CellTable, got {type(cells).__name__}")
+    if cells.cell_labels is None or cells.cell_labels.shape != solid.shape:
+        raise ValueError("cells must be the tessellate() of this very section (cell_labels shape)")
+    lab = cells.cell_labels
+    fig, ax = _figure_axes(ax)
+    h, w = solid.shape
+    sy, sx = (float(s) for s in cells.spacing)
+    extent = (0, w * sx, h * sy, 0)
+    rgb = np.where(solid[..., None], 0.85, 0.0) * np.ones(3)
+    counted = np.zeros(int(lab.max()) + 1, bool)
+    counted[cells.label] = True
+    counted[0] = True
+    edge_cells = ~counted[lab]
+    rgb[edge_cells & solid] = (0.95, 0.85, 0.6)
+    boundary = np.zeros(lab.shape, bool)
+    boundary[1:] |= lab[1:] != lab[:-1]
+    boundary[:, 1:] |= lab[:, 1:] != lab[:, :-1]
+    rgb[boundary] = (0.85, 0.1, 0.1)
+    ax.imshow(rgb, extent=extent, interpolation="nearest")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(title or f"{cells.n} cells counted, {cells.n_edge} edge cells (tinted)")
+    return fig
+
+
+def plot_saf_ca_map(m, *, ax=None, isopores=None, log_counts=False, title=None):
+    """The SAF vs CA map as a 2-D image, with isopore lines and the peak marked.
+
+    Parameters
+    ----------
+    m : SafCaMap
+        From `vs.saf_ca_map`.
+    ax : matplotlib Axes, optional
+    isopores : sequence of float, optional
+        PA/SA values of the isopore lines; default every decade in the map's CA range.
+    log_counts : bool
+        Colour by log10(1 + count).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    Horizontal axis log10(CA/SA), vertical SAF. Isopore lines PA/SA = c are
+    SAF = 1 - c / (CA/SA). The raw peak is a white cross, the smoothed peak a white circle.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import voxsinter as vs
+    >>> from voxsinter.viz.plot import plot_saf_ca_map
+    >>> section = np.ones((60, 60), bool)
+    >>> section[5::10, 5::10] = False
+    >>> fig = plot_saf_ca_map(vs.saf_ca_map(vs.tessellate(section)))
+    >>> len(fig.axes)
+    2
+    """
+    _check_map(m)
+    fig, ax = _figure_axes(ax)
+    c = np.log10(1 + m.counts) if log_counts else m.counts
+    mesh = ax.pcolormesh(m.ca_edges, m.saf_edges, c.T, cmap="viridis", shading="flat")
+    fig.colorbar(mesh, ax=ax, label="log10(1 + cells)" if log_counts else "cells")
+    _isopores(ax, m.ca_edges, isopores, m.saf_edges[0])
+    if m.peak is not None:
+        ax.plot(*m.peak, "x", color="w", ms=9, mew=2, label="peak")
+        ax.plot(*m.peak_smoothed, "o", mfc="none", mec="w", ms=11, mew=1.5, label="smoothed")
+        ax.legend(loc="lower right", fontsize=7)
+    ax.set_xlim(m.ca_edges[0], m.ca_edges[-1])
+    ax.set_ylim(m.saf_edges[0], m.saf_edges[-1])
+    ax.set_xlabel("log10(CA/SA)")
+    ax.set_ylabel("SAF")
+    vv = f", V_V = {m.vv:.3f}" if m.vv is not None else ""
+    ax.set_title(title or f"SAF vs CA ({m.n_cells} cells{vv})")
+    return fig
+
+
+def plot_saf_ca_map_3d(m, *, ax=None, title=None):
+    """The SAF vs CA map as 3-D bars (height = cells per bin).
+
+    Parameters
+    ----------
+    m : SafCaMap
+    ax : 3-D matplotlib Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import voxsinter as vs
+    >>> from voxsinter.viz.plot import plot_saf_ca_map_3d
+    >>> section = np.ones((60, 60), bool)
+    >>> section[5::10, 5::10] = False
+    >>> fig = plot_saf_ca_map_3d(vs.saf_ca_map(vs.tessellate(section), bins=5))
+    >>> fig.axes[0].name
+    '3d'
+    """
+    _check_map(m)
+    from matplotlib import colormaps
+
+    fig, ax = _figure_axes(ax, projection="3d", figsize=(6, 5))
+    xc, yc = np.meshgrid(m.ca_edges[:-1], m.saf_edges[:-1], indexing="ij")
+    dx = np.diff(m.ca_edges)[:, None] * np.ones_like(xc) * 0.9
+    dy = np.diff(m.saf_edges)[None, :] * np.ones_like(yc) * 0.9
+    h = m.counts.astype(float)
+    keep = h.ravel() > 0
+    if keep.any():
+        top = h.max()
+        colours = colormaps["viridis"](h.ravel()[keep] / top)
+        ax.bar3d(
+            xc.ravel()[keep],
+            yc.ravel()[keep],
+            np.zeros(keep.sum()),
+            dx.ravel()[keep],
+            dy.ravel()[keep],
+            h.ravel()[keep],
+            color=colours,
+            shade=True,
+        )
+    ax.set_xlim(m.ca_edges[0], m.ca_edges[-1])
+    ax.set_ylim(m.saf_edges[0], m.saf_edges[-1])
+    ax.set_xlabel("log10(CA/SA)")
+    ax.set_ylabel("SAF")
+    ax.set_zlabel("cells")
+    vv = f", V_V = {m.vv:.3f}" if m.vv is not None else ""
+    ax.set_title(title or f"SAF vs CA ({m.n_cells} cells{vv})")
+    return fig
+
+
+def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
+    """The peak of each map across densification steps, with each move's class.
+
+    Parameters
+    ----------
+    path : PeakPath
+        From `vs.peak_path`.
+    maps : sequence of SafCaMap, optional
+        The maps of the path; when given, the last one is drawn faintly underneath and the axes
+        span its bins.
+    ax : matplotlib Axes, optional
+    isopores : sequence of float, optional
+        PA/SA values of isopore lines (default every decade in range).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    Points are labelled with V_V (when known); arrows are labelled with the move's class
+    (a)-(e) of MODEL.md section 9, "none", "other" or "n/a".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import voxsinter as vs
+    >>> from voxsinter.viz.plot import plot_peak_path
+    >>> def grid(period, hole):
+    ...     s = np.ones((120, 120), bool)
+    ...     for y in range(period // 2, 120, period):
+    ...         for x in range(period // 2, 120, period):
+    ...             s[y:y + hole, x:x + hole] = False
+    ...     return s
+    >>> kw = dict(bins=(12, 20), ca_range=(1e-3, 1e-1))
+    >>> maps = [vs.saf_ca_map(vs.tessellate(grid(p, h)), **kw) for p, h in [(12, 6), (24, 3)]]
+    >>> fig = plot_peak_path(vs.peak_path(maps), maps)
+    """
+    from voxsinter.measure.image.tessellation import PeakPath
+
+    if not isinstance(path, PeakPath):
+        raise TypeError(f"path must be a PeakPath (from vs.peak_path), got {type(path).__name__}")
+    fig, ax = _figure_axes(ax)
+    ok = np.isfinite(path.log_ca) & np.isfinite(path.saf)
+    if maps is not None:
+        maps = list(maps)
+        last = maps[-1]
+        _check_map(last)
+        ax.pcolormesh(last.ca_edges, last.saf_edges, last.counts.T, cmap="Greys", alpha=0.35)
+        edges = last.ca_edges
+        saf_lim = (last.saf_edges[0], last.saf_edges[-1])
+    elif ok.any():
+        lo, hi = path.log_ca[ok].min(), path.log_ca[ok].max()
+        edges = np.array([lo - 0.5, hi + 0.5])
+    else:
+        edges = np.array([-6.0, 0.0])
+    if maps is None:
+        saf_lim = (0.0, 1.0)
+    _isopores(ax, edges, isopores, saf_lim[0])
+    ax.plot(path.log_ca[ok], path.saf[ok], "-", color="0.7", lw=0.8, zorder=1)
+    if path.vv is not None:
+        sc = ax.scatter(path.log_ca[ok], path.saf[ok], c=path.vv[ok], cmap="plasma", zorder=3, s=40)
+        fig.colorbar(sc, ax=ax, label="V_V")
+        for x, y, v in zip(path.log_ca[ok], path.saf[ok], path.vv[ok]):
+            ax.annotate(f"{v:.2f}", (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7)
+    else:
+        ax.scatter(path.log_ca[ok], path.saf[ok], color="C0", zorder=3, s=40)
+        for k in np.flatnonzero(ok):
+            ax.annotate(
+                f"{k}",
+                (path.log_ca[k], path.saf[k]),
+                textcoords="offset points",
+                xytext=(5, -10),
+                fontsize=7,
+            )
+    for k, mv in enumerate(path.moves):
+        if not (ok[k] and ok[k + 1]):
+            continue
+        p0 = (path.log_ca[k], path.saf[k])
+        p1 = (path.log_ca[k + 1], path.saf[k + 1])
+        ax.annotate("", p1, p0, arrowprops=dict(arrowstyle="->", color="C3", lw=1.5), zorder=2)
+        mid = (0.5 * (p0[0] + p1[0]), 0.5 * (p0[1] + p1[1]))
+        ax.annotate(
+            f"({mv})", mid, textcoords="offset points", xytext=(4, 4), fontsize=8, color="C3"
+        )
+    ax.set_xlim(edges[0], edges[-1])
+    ax.set_ylim(*saf_lim)
+    ax.set_xlabel("log10(CA/SA)")
+    ax.set_ylabel("SAF")
+    kind = "smoothed peak" if path.smoothed else "peak"
+    ax.set_title(title or f"{kind} path: " + " ".join(path.moves))
+    return fig
+
+
+def plot_densification(
+    curve_or_curves, *, ax=None, measure=None, labels=None, errorbars=True, title=None
+):
+    """Sbar_SS against V_V^S along one or more densification curves, with error bars.
+
+    Parameters
+    ----------
+    curve_or_curves : DensificationCurve, sequence of them, or dict {label: curve}
+        From `vs.densification_curve`.
+    ax : matplotlib Axes, optional
+    measure : str, optional
+        Measure source to draw ("spheres" or "voxels"). Default: every source of a single
+        curve; the first source of each curve when several are given.
+    labels : sequence of str, optional
+        One label per curve (default the dict keys, else "curve 1", "curve 2", ...).
+    errorbars : bool
+        Draw one-standard-error bars on both axes.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    Sbar_SS = S_V^SS / (S_V^SS + S_V^SV) (MODEL.md section 8); x is the measured V_V^S of the
+    same source.
+
+    Examples
+    --------
+    >>> from voxsinter.sintering.curve import DensificationCurve
+    >>> rows = [{"spheres_vv": 0.6 + 0.1 * k, "spheres_vv_err": 0.0, "spheres_sss": 0.1 * k,
+    ...          "spheres_sss_err": 0.0} for k in range(3)]
+    >>> c = DensificationCurve(rows=rows, columns=tuple(rows[0]), measures=("spheres",),
+    ...                        method="radius_growth")
+    >>> fig = plot_densification(c)
+    >>> fig.axes[0].get_xlabel()
+    'V_V^S'
+    """
+    from voxsinter.sintering.curve import DensificationCurve
+
+    if isinstance(curve_or_curves, DensificationCurve):
+        curves, names = [curve_or_curves], None
+    elif isinstance(curve_or_curves, dict):
+        curves, names = list(curve_or_curves.values()), [str(k) for k in curve_or_curves]
+    else:
+        curves, names = list(curve_or_curves), None
+    if not curves:
+        raise ValueError("curve_or_curves must hold at least one DensificationCurve")
+    for c in curves:
+        if not isinstance(c, DensificationCurve):
+            raise TypeError(
+                "curve_or_curves must be DensificationCurve objects (from "
+                f"vs.densification_curve), got {type(c).__name__}"
+            )
+    if labels is not None:
+        names = [str(s) for s in labels]
+        if len(names) != len(curves):
+            raise ValueError(
+                f"labels must have one entry per curve ({len(curves)}), got {len(names)}"
+            )
+    fig, ax = _figure_axes(ax)
+    single = len(curves) == 1
+    for k, c in enumerate(curves):
+        if measure is not None:
+            if measure not in c.measures:
+                raise ValueError(
+                    f"measure must be one of {c.measures} for curve {k}; got {measure!r}"
+                )
+            sources = [measure]
+        else:
+            sources = list(c.measures) if single else list(c.measures[:1])
+        for src in sources:
+            x, y = c.column(f"{src}_vv"), c.column(f"{src}_sss")
+            name = names[k] if names is not None else (None if single else f"curve {k + 1}")
+            label = src if name is None else (name if len(sources) == 1 else f"{name} ({src})")
+            if errorbars:
+                ax.errorbar(
+                    x,
+                    y,
+                    xerr=c.column(f"{src}_vv_err"),
+                    yerr=c.column(f"{src}_sss_err"),
+                    marker="o",
+                    ms=3.5,
+                    lw=1.2,
+                    capsize=2,
+                    label=label,
+                )
+            else:
+                ax.plot(x, y, marker="o", ms=3.5, lw=1.2, label=label)
+    ax.set_xlabel("V_V^S")
+    ax.set_ylabel("Sbar_SS")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "grain-boundary fraction along densification")
+    return fig
+
+
+__all__.append("plot_densification")

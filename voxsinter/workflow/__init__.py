@@ -1,0 +1,1 @@
+"""Scenes, studies, results folders and the command line."""
