@@ -37,6 +37,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from voxsinter.core.errors import LPRSolveError
+
 __all__ = [
     "Factor",
     "LPRSolveError",
@@ -47,23 +49,6 @@ __all__ = [
     "rigid_modes",
     "solve",
 ]
-
-
-class LPRSolveError(RuntimeError):
-    """An LPR velocity solve failed: residual above tolerance or a non-finite velocity.
-
-    Attributes
-    ----------
-    residual : float
-        Relative residual ||K x - b|| / ||b|| reached (nan when the solve produced NaN/inf).
-    solver : str
-        Solver used ("direct", "cg" or "amg").
-    """
-
-    def __init__(self, message: str, *, residual: float = float("nan"), solver: str = ""):
-        super().__init__(message)
-        self.residual = residual
-        self.solver = solver
 
 
 @dataclass(frozen=True, slots=True)

@@ -46,6 +46,7 @@ from scipy.spatial import cKDTree
 
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import Contacts, find_contacts
+from voxsinter.core.errors import TripleOverlapWarning
 from voxsinter.core.geometry import pair_geometry
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_float, as_float_array, choice
@@ -60,11 +61,6 @@ _LATTICE_M = 18
 # smaller point set that only brackets the root for the exact / qmc sources
 _BRACKET_M = 16
 _KNN = 12
-
-
-class TripleOverlapWarning(RuntimeWarning):
-    """Caps of one particle overlap (three spheres share a point): the own-volume formula
-    ball - sum(caps) then double-counts and mass is no longer exactly conserved."""
 
 
 # ---------------------------------------------------------------------------------------------

@@ -68,13 +68,13 @@ from scipy.sparse.csgraph import connected_components
 
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import find_contacts
+from voxsinter.core.errors import LPRBoundaryWarning, LPRSolveError
 from voxsinter.core.geometry import pair_geometry
 from voxsinter.core.measures import Measures
 from voxsinter.core.npz import json_default, read_json, read_npz, write_npz
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_float, as_int, as_rng, choice
 from voxsinter.sintering._lpr_assembly import (
-    LPRSolveError,
     SolveInfo,
     SolverCache,
     assemble,
@@ -104,10 +104,6 @@ CHECKPOINT_VERSION = 1
 _MUTABLE_SETTINGS = ("until_vv", "max_steps", "progress", "record_every")
 _MUTABLE_PROBLEM = ("solver", "tol")  # e.g. to get past a failed solve
 _V0_NAMES = ("constant", "size", "strain")
-
-
-class LPRBoundaryWarning(RuntimeWarning):
-    """The compact's outer surface is nearing the RVE (the run stops one mean radius from it)."""
 
 
 # The compact's outer surface on each side: this quantile of the spheres' extents on that side.

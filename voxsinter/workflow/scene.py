@@ -17,6 +17,8 @@ import numbers
 import sys
 from pathlib import Path
 
+from voxsinter.core.errors import SceneError
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -33,10 +35,6 @@ __all__ = [
 
 #: Format version of scene files this voxsinter understands (``version`` key).
 SCENE_VERSION = 1
-
-
-class SceneError(ValueError):
-    """A scene file or dict with an unknown key or a bad value."""
 
 
 # ---- validators: each returns the cleaned value or raises SceneError naming the key -------------

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 
+from voxsinter.core.errors import UnderResolvedWarning
 from voxsinter.core.measures import Measures
 from voxsinter.core.validation import as_image, as_int, as_rng, as_spacing
 
@@ -36,19 +37,6 @@ MIN_CHORD_VOXELS = 3.0
 
 # Lines of "iur" are divided into this many independent sets for the standard error.
 _IUR_SETS = 10
-
-
-class UnderResolvedWarning(UserWarning):
-    """The features are only a few voxels across; surface densities are biased low.
-
-    Raised by :func:`image_measures` and :func:`section_measures` when the mean chord length of
-    the solid or of the void, 4 V_V / S_V or 4 (1 - V_V) / S_V (the same in 2-D, where the
-    mean chord pi A_A / L_A equals 4 A_A / S_V with S_V = (4 / pi) L_A), in voxels (geometric
-    mean of the spacing), is below ``MIN_CHORD_VOXELS`` = 3. Two boundaries closer than one lattice
-    step are not seen, so 2 P_L misses them; with an exponential chord-length model the fraction
-    of intercepts lost is about 1 - exp(-1 / l), l the mean chord in voxels (the message states
-    this estimate; it is an order of magnitude, not a correction).
-    """
 
 
 def lattice_directions(directions, ndim: int = 3) -> np.ndarray:

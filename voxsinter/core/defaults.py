@@ -1,0 +1,68 @@
+"""The one set of defaults that the functions and the scene files share.
+
+A function's keyword default and the scene key that sets the same option both read their value
+here, so the two cannot disagree (``tests/test_api.py`` checks the signatures against this
+module). Change a default in this file alone, and say so in the CHANGELOG.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CHECKPOINT_SECONDS",
+    "CV",
+    "DIRECTIONS",
+    "LPR_MAX_MOVE",
+    "LPR_MAX_STEPS",
+    "LPR_MU_N",
+    "LPR_MU_T",
+    "LPR_SOLVER",
+    "LPR_UNTIL_VV",
+    "LPR_V0",
+    "MEAN_OVERLAP",
+    "N_POINTS",
+    "PACKING_BOX",
+    "SAF_RANGE",
+    "SPHERE_METHOD",
+    "TESSELLATION_EVERY",
+    "VOXELS",
+]
+
+# ---- packing (docs/model.md §2)
+#: Coefficient of variation of the radii (the alumina powder of the reference study).
+CV = 0.24
+#: Mean overlap the penalty constant is calibrated to (the reference's operating point).
+MEAN_OVERLAP = 0.005
+#: Side of the container; the RVE is the unit cube in its centre (10% margin on every side).
+PACKING_BOX = 1.2
+
+# ---- measures (docs/model.md §8, §10)
+#: Method of the sphere-geometry measures: exact values to machine precision, deterministic.
+SPHERE_METHOD = "exact"
+#: Points of the sampled ("mc", "qmc") sphere measures.
+N_POINTS = 1_000_000
+#: Test-line directions of the image measures: the 13 lattice directions of the cube (axes, face
+#: and body diagonals) sample orientations far more evenly than the 3 axes alone.
+DIRECTIONS = 13
+#: Voxels per RVE side of a study's image measures.
+VOXELS = 256
+#: Voxel spacing between tessellated sections.
+TESSELLATION_EVERY = 8
+#: SAF range of the SAF-CA maps: above V_V ~ 0.75 nearly every cell has SAF > 0.6, and over the
+#: full (0, 1) range the peak would sit in the top bins with no visible SAF moves.
+SAF_RANGE = (0.6, 1.0)
+
+# ---- Local Particle Rearrangement (docs/model.md §6)
+LPR_MU_N = 0.1
+LPR_MU_T = 0.01
+#: Free sintering velocity proportional to the mean radius of the pair (see docs/model.md §6).
+LPR_V0 = "size"
+LPR_UNTIL_VV = 0.95
+#: Time-step limit of one LPR run.
+LPR_MAX_STEPS = 100_000
+#: Largest move of a particle per time step, as a fraction of its radius.
+LPR_MAX_MOVE = 0.01
+LPR_SOLVER = "auto"
+
+# ---- long runs
+#: Seconds of wall time between the checkpoints of a packing or an LPR run.
+CHECKPOINT_SECONDS = 120.0
