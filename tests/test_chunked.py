@@ -14,6 +14,7 @@ da = pytest.importorskip("dask.array")
 pytest.importorskip("zarr")
 
 from voxsinter.core.compact import Compact  # noqa: E402
+from voxsinter.core.errors import UnderResolvedWarning  # noqa: E402
 from voxsinter.measure.image.chunked import (  # noqa: E402
     _SphereData,
     image_measures_chunked,
@@ -143,7 +144,7 @@ def _same(m1, m2):
     assert m1.method == m2.method and m1.n_points == m2.n_points
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.core.errors.UnderResolvedWarning")
 @pytest.mark.parametrize("labels", [False, True])
 @pytest.mark.parametrize("directions", [3, 13])
 def test_chunked_measures_identical(compact, labels, directions):
@@ -178,7 +179,7 @@ def test_transitions_across_block_faces_counted_once():
     _same(m, image_measures(im, directions=3))
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.core.errors.UnderResolvedWarning")
 def test_chunked_iur_materialised_same_rng(compact):
     ref = voxelize(compact, SHAPE, labels=True)
     m_ref = image_measures(ref, directions="iur", rng=5, n_lines=500)
@@ -209,6 +210,42 @@ def test_voxelize_chunks_errors(compact):
         voxelize(compact, 8, chunks=(4, 4))
     with pytest.raises(TypeError, match="compact"):
         voxelize_chunked(np.zeros(3), 8, chunks=4)
+
+
+def test_voxelize_chunked_checks_as_voxelize(compact):
+    """One set of checks (measure.image._grid): the same error, word for word, on both paths."""
+    bad = [
+        {"shape": 0},
+        {"shape": (4, 4)},
+        {"shape": True},
+        {"labels": 1},
+        {"window": ((0, 0, 0), (0, 1, 1))},
+    ]
+    for kw in bad:
+        args = {"shape": 8, **kw}
+        with pytest.raises((TypeError, ValueError)) as mem:
+            voxelize(compact, args.pop("shape"), **args)
+        args = {"shape": 8, **kw}
+        with pytest.raises(mem.type) as lazy:
+            voxelize_chunked(compact, args.pop("shape"), chunks=4, **args)
+        assert str(lazy.value) == str(mem.value), kw
+
+
+def test_chunked_default_directions_are_the_13(compact):
+    ref = voxelize(compact, SHAPE, labels=True)
+    m = image_measures_chunked(da.from_array(ref, chunks=8))
+    assert m.method == "voxels-13"
+    _same(m, image_measures(ref, directions=13))
+
+
+def test_chunked_warnings_point_at_the_caller():
+    ref = np.random.default_rng(0).integers(0, 3, size=(9, 10, 11)).astype(np.int32)  # noise
+    lazy = da.from_array(ref, chunks=4)
+    with pytest.warns(UnderResolvedWarning) as caught:
+        image_measures(lazy, directions=3)  # block by block
+        image_measures(lazy, directions="iur", rng=0, n_lines=100)  # materialised
+        image_measures_chunked(ref, directions=3)  # a NumPy image, in memory
+    assert [w.filename for w in caught] == [__file__] * 3
 
 
 def test_tessellate_sections_dask_identical():
@@ -274,7 +311,7 @@ def test_tiff_by_slabs_equals_in_memory(tmp_path, compact, labels):
     assert spa.tolist() == spb.tolist() == sp.tolist()
 
 
-@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.core.errors.UnderResolvedWarning")
 def test_local_cluster_two_workers(compact):
     distributed = pytest.importorskip("distributed")
     ref = voxelize(compact, SHAPE, labels=True)
@@ -298,7 +335,7 @@ def test_local_cluster_two_workers(compact):
 
 
 @pytest.mark.slow
-@pytest.mark.filterwarnings("ignore::voxsinter.measure.image.stereology.UnderResolvedWarning")
+@pytest.mark.filterwarnings("ignore::voxsinter.core.errors.UnderResolvedWarning")
 def test_local_cluster_worker_processes(compact):
     """Real worker processes: the scattered sphere data and the block tasks are pickled."""
     distributed = pytest.importorskip("distributed")

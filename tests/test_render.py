@@ -119,6 +119,20 @@ def test_voxel_spacing_order():
     np.testing.assert_allclose(voxel_spacing(((0, 0, 0), (1, 2, 3)), (3, 4, 5)), [1.0, 0.5, 0.2])
 
 
+def test_voxel_spacing_is_the_rendering_grid():
+    """The spacing (z, y, x) is the grid voxelize samples: window size / shape, exactly."""
+    win = ((0.1, 0.2, 0.3), (0.8, 1.1, 0.9))
+    sp = voxel_spacing(win, (7, 9, 11))
+    assert sp.tolist() == [(0.9 - 0.3) / 7, (1.1 - 0.2) / 9, (0.8 - 0.1) / 11]
+    assert voxel_spacing(win, 6).tolist() == [(0.9 - 0.3) / 6, (1.1 - 0.2) / 6, (0.8 - 0.1) / 6]
+    with pytest.raises(ValueError, match="window"):
+        voxel_spacing(((0, 0, 0), (0, 1, 1)), 4)
+    with pytest.raises(ValueError, match="shape"):
+        voxel_spacing(win, (4, 4))
+    with pytest.raises(TypeError, match="shape"):
+        voxel_spacing(win, True)
+
+
 def test_bad_input():
     c = Compact([[0.6, 0.6, 0.6]], [0.1])
     with pytest.raises(ValueError, match="shape"):
@@ -135,6 +149,10 @@ def test_bad_input():
         vs.voxelize(c, 4, window=((0, 0, 0), (0, 1, 1)))
     with pytest.raises(ValueError, match=r"shape asks for .* TiB"):
         vs.voxelize(c, 100_000)
+    with pytest.raises(TypeError, match="labels"):
+        vs.voxelize(c, 4, labels=1)
+    with pytest.raises(ValueError, match="supersample"):
+        vs.voxelize(c, 4, supersample=0)
 
 
 def test_progress_gives_same_image(capsys):

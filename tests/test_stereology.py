@@ -19,12 +19,13 @@ import pytest
 
 import voxsinter as vs
 from voxsinter.core.compact import Compact
+from voxsinter.core.defaults import DIRECTIONS
+from voxsinter.core.errors import UnderResolvedWarning
 from voxsinter.core.reference import simple_cubic, simple_cubic_measures
+from voxsinter.measure.image._lines import primitive_steps
 from voxsinter.measure.image.render import voxel_spacing
 from voxsinter.measure.image.stereology import (
     LATTICE_WEIGHTS_13,
-    UnderResolvedWarning,
-    _primitive_steps,
     direction_weights,
     lattice_directions,
 )
@@ -111,7 +112,7 @@ def test_ball_radius_32_within_one_percent_13_directions():
 def test_ball_iur_and_3_axes():
     n, r = 70, 32.0
     im = ball_image(n, r)
-    for directions, steps in ((3, lattice_directions(3)), ("iur", _primitive_steps(2, 3))):
+    for directions, steps in ((3, lattice_directions(3)), ("iur", primitive_steps(2, 3))):
         w = direction_weights(steps, np.ones(3))
         expected = 4 * math.pi * r * r * np.sum(w / npairs(im.shape, steps))
         m = measure(im, directions=directions, rng=0)
@@ -331,10 +332,28 @@ def test_random_green_rve_sv_sv_within_2_percent_at_256(green_rows):
 def test_under_resolution_warning():
     im = ball_image(20, 1.2)  # chords of about 1.6 voxels
     with pytest.warns(UnderResolvedWarning, match="voxels"):
-        vs.image_measures(im)
+        vs.image_measures(im, directions=3)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        vs.image_measures(ball_image(40, 12.0))
+        vs.image_measures(ball_image(40, 12.0), directions=3)
+
+
+def test_under_resolution_warning_points_at_the_caller():
+    with pytest.warns(UnderResolvedWarning) as caught:
+        vs.image_measures(ball_image(20, 1.2), directions=3)
+        vs.image_measures(ball_image(20, 1.2), directions="iur", rng=0, n_lines=100)
+        vs.section_measures(ball_image(20, 1.2)[10])
+    assert [w.filename for w in caught] == [__file__] * 3
+
+
+def test_default_directions_are_the_13_of_the_scene_files():
+    assert DIRECTIONS == 13
+    lab = np.zeros((9, 10, 11), np.int32)
+    lab[2:7, 1:8, 3:6] = 1
+    lab[2:7, 1:8, 6:10] = 2
+    m = vs.image_measures(lab)
+    assert m.method == "voxels-13"
+    assert m == vs.image_measures(lab, directions=13)
 
 
 # ---- labels from any source, errors -------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""numba kernels of voxel rendering (private; the public wrapper in ``render`` validates input).
+"""numba kernels of voxel rendering (private; ``render`` and ``chunked`` validate input).
 
 Every kernel works plane by plane: ``prange`` runs over the z-planes of the output, and each plane
 visits only the spheres whose z-extent covers it (a CSR list built by :func:`plane_lists`), so

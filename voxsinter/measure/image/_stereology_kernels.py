@@ -1,4 +1,7 @@
-"""numba kernels of image stereology (private; the public wrappers in ``stereology`` validate input).
+"""numba kernels of image stereology (private; their callers validate the input).
+
+Called by ``_counts`` (the in-memory counts) and ``chunked`` (block counts); the public wrappers
+in ``stereology`` and ``chunked`` check every argument first.
 
 Images arrive as 3-D integer arrays (a bool solid viewed as uint8); 0 is void, anything else solid.
 A transition between neighbouring sample points a, b along a test line is

@@ -15,17 +15,22 @@ dask and zarr are optional (the ``dask`` extra); they are imported only inside t
 
 Examples
 --------
-On a cluster (here two local worker processes; any ``dask.distributed`` client works):
+Render block by block, store, read back lazily and measure, without the image in memory at once
+(small here; the same calls take ``client=`` for a ``dask.distributed`` cluster, e.g.
+``with LocalCluster(n_workers=2) as cluster, Client(cluster) as client: ...``):
 
->>> from dask.distributed import Client, LocalCluster           # doctest: +SKIP
->>> import voxsinter as vs                                      # doctest: +SKIP
->>> compact = vs.pack(14_301, cv=0.24, mean_overlap=0.005, rng=1)  # doctest: +SKIP
->>> with LocalCluster(n_workers=2) as cluster, Client(cluster) as client:  # doctest: +SKIP
-...     im = vs.voxelize(compact, 512, chunks=128, client=client)
-...     vs.write_zarr("rve.zarr", im, spacing=vs.voxel_spacing(compact.rve, 512),
-...                   window=compact.rve, client=client)
-...     image, spacing = vs.read_zarr("rve.zarr")
-...     m = vs.image_measures(image, spacing=spacing, directions=13, client=client)
+>>> import os, tempfile
+>>> import voxsinter as vs
+>>> compact = vs.Compact([[0.4, 0.5, 0.5], [0.65, 0.5, 0.5]], [0.2, 0.15], box=1.0)
+>>> im = vs.voxelize(compact, 32, labels=True, chunks=12)
+>>> with tempfile.TemporaryDirectory() as d:
+...     path = vs.write_zarr(os.path.join(d, "rve.zarr"), im,
+...                          spacing=vs.voxel_spacing(compact.rve, 32), window=compact.rve)
+...     image, spacing = vs.read_zarr(path)
+...     m = vs.image_measures(image, spacing=spacing, directions=13)
+...     same = m == vs.image_measures(image.compute(), spacing=spacing, directions=13)
+>>> image.chunks[0], same
+((12, 12, 8), True)
 """
 
 from __future__ import annotations
@@ -37,12 +42,29 @@ import os
 import shutil
 import tempfile
 import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from voxsinter.core.compact import Compact
+from voxsinter.core.defaults import DIRECTIONS
+from voxsinter.core.measures import Measures
 from voxsinter.core.validation import as_image, as_spacing, as_window, check_memory
+from voxsinter.measure.image._counts import image_measures_array
+from voxsinter.measure.image._grid import check_render_args, grid, is_dask, window_spheres
+from voxsinter.measure.image._lines import (
+    combine,
+    direction_weights,
+    group_axis,
+    lattice_directions,
+    lattice_from_groups,
+    measures,
+    point_from_planes,
+)
 
 __all__ = ["image_measures_chunked", "read_zarr", "voxelize_chunked", "write_zarr"]
 
@@ -60,10 +82,6 @@ def _require(module: str):
             f"{module} is needed for chunked (out-of-core) images; install the dask extra "
             "(pip install 'voxsinter[dask]', i.e. dask, zarr and optionally distributed)"
         ) from None
-
-
-def _is_dask(image) -> bool:
-    return type(image).__module__.startswith("dask.") and hasattr(image, "chunks")
 
 
 def _kernel_guard():
@@ -198,7 +216,15 @@ def _render_block(data: _SphereData, bidx, off, bshape, labels):
     return out
 
 
-def voxelize_chunked(compact, shape, *, window=None, labels=False, chunks="auto", client=None):
+def voxelize_chunked(
+    compact: Compact,
+    shape: int | tuple[int, int, int],
+    *,
+    window: npt.ArrayLike | None = None,
+    labels: bool = False,
+    chunks: Any = "auto",
+    client: Any = None,
+) -> Any:
     """Lazy, block-wise :func:`voxsinter.voxelize`: a dask array of the same voxels.
 
     Parameters
@@ -234,39 +260,23 @@ def voxelize_chunked(compact, shape, *, window=None, labels=False, chunks="auto"
 
     Examples
     --------
-    >>> from voxsinter.core.compact import Compact
-    >>> from voxsinter.measure.image.render import voxelize
-    >>> c = Compact([[0.5, 0.5, 0.5], [0.8, 0.5, 0.5]], [0.3, 0.2], box=1.0)
+    >>> import voxsinter as vs
+    >>> c = vs.Compact([[0.5, 0.5, 0.5], [0.8, 0.5, 0.5]], [0.3, 0.2], box=1.0)
     >>> lazy = voxelize_chunked(c, 12, chunks=5, labels=True)
     >>> lazy.chunks[0]
     (5, 5, 2)
-    >>> bool((lazy.compute() == voxelize(c, 12, labels=True)).all())
+    >>> bool((lazy.compute() == vs.voxelize(c, 12, labels=True)).all())
     True
     """
-    from voxsinter.core.compact import Compact
-    from voxsinter.measure.image.render import _as_shape
-
     da = _require("dask.array")
     dask = _require("dask")
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
-    shp = _as_shape(shape)
-    w = compact.rve if window is None else as_window(window)
-    if not isinstance(labels, (bool, np.bool_)):
-        raise TypeError(f"labels must be True or False, got {labels!r}")
-    if labels and compact.n >= 2**31 - 1:
-        raise ValueError(f"labels=True supports up to 2**31 - 2 spheres, got {compact.n}")
+    shp, w, _ = check_render_args(compact, shape, window, labels)
     dtype = np.int32 if labels else np.bool_
     ch = _normalize_chunks(chunks, shp, dtype)
 
-    # the same selection, arrays and arithmetic as voxelize()
-    idx = np.flatnonzero(compact.meets(w))
-    centers = compact.centers[idx]
-    radii = np.ascontiguousarray(compact.radii[idx])
-    cx, cy, cz = (np.ascontiguousarray(centers[:, a]) for a in range(3))
-    lo = np.ascontiguousarray(w[0], dtype=np.float64)
-    size = w[1] - w[0]
-    h = np.array([size[0] / shp[2], size[1] / shp[1], size[2] / shp[0]])
+    # the same selection, arrays and arithmetic as voxelize() (the helpers of _grid)
+    idx, cx, cy, cz, radii = window_spheres(compact, w)
+    lo, h = grid(w, shp)
     ptr, bsph = _block_lists(cx, cy, cz, radii, lo, h, shp, ch)
     data = _SphereData(
         cx, cy, cz, radii, (idx + 1).astype(np.int32), lo, h, tuple(len(c) for c in ch), ptr, bsph
@@ -324,8 +334,15 @@ def _measure_block(ext, origin, owned, steps_gaxes, signed):
 
 
 def image_measures_chunked(
-    image, /, *, spacing=None, directions=3, rng=None, n_lines=20_000, client=None
-):
+    image: Any,
+    /,
+    *,
+    spacing: float | npt.ArrayLike | None = None,
+    directions: int | str = DIRECTIONS,
+    rng: np.random.Generator | int | None = None,
+    n_lines: int = 20_000,
+    client: Any = None,
+) -> Measures:
     """:func:`voxsinter.image_measures` of a dask array, block by block with a one-voxel halo.
 
     Parameters
@@ -362,19 +379,17 @@ def image_measures_chunked(
     Examples
     --------
     >>> import dask.array as da
-    >>> from voxsinter.measure.image.stereology import image_measures
+    >>> import voxsinter as vs
     >>> im = np.zeros((9, 8, 7), bool); im[2:7, 1:6, 3:] = True
     >>> lazy = da.from_array(im, chunks=(4, 3, 5))
-    >>> image_measures_chunked(lazy, directions=13) == image_measures(im, directions=13)
+    >>> image_measures_chunked(lazy, directions=13) == vs.image_measures(im, directions=13)
     True
     """
-    from voxsinter.measure.image import stereology as S
-
     dask = _require("dask")
     da = _require("dask.array")
     arr = as_image(image, "image", ndim=3)
-    if not _is_dask(arr):
-        return S.image_measures(
+    if not is_dask(arr):
+        return image_measures_array(
             np.asarray(arr), spacing=spacing, directions=directions, rng=rng, n_lines=n_lines
         )
     if directions == "iur" or arr.shape[0] == 1:
@@ -385,15 +400,14 @@ def image_measures_chunked(
             what=f"materialised image for {what} (use directions=3 or 13 for block-wise counts)",
         )
         local = np.asarray(_compute([arr], client)[0])
-        return S.image_measures(
-            local, spacing=spacing, directions=directions, rng=rng, n_lines=n_lines
+        # the caller of image_measures is 6 frames up from the warning (via image_measures)
+        return image_measures_array(
+            local, spacing=spacing, directions=directions, rng=rng, n_lines=n_lines, stacklevel=6
         )
-    if isinstance(directions, bool) or directions not in (3, 13):
-        raise ValueError(f"directions must be 3, 13 or 'iur', got {directions!r}")
+    steps = lattice_directions(directions, 3)
     sp = as_spacing(spacing, 3)
-    steps = S.lattice_directions(directions, 3)
     shape = arr.shape
-    gaxes = [S._group_axis(st, shape) for st in steps]
+    gaxes = [group_axis(st, shape) for st in steps]
     steps_gaxes = tuple((tuple(int(v) for v in st), g) for st, g in zip(steps, gaxes))
     signed = bool(np.issubdtype(arr.dtype, np.signedinteger))
 
@@ -428,12 +442,12 @@ def image_measures_chunked(
     if lowest < 0:
         raise ValueError(f"image labels must be >= 0 (0 = void), got a minimum of {lowest}")
 
-    vv, vv_err = S._point_from_planes(planes, int(np.prod(shape)))
-    w = S.direction_weights(steps, sp)
-    pl_sv, pl_ss, se_sv, se_ss, n_points = S._lattice_from_groups(grouped, shape, steps, sp)
-    sv_sv, sv_err = S._combine(w, pl_sv, se_sv)
-    sv_ss, ss_err = S._combine(w, pl_ss, se_ss)
-    return S._measures(
+    vv, vv_err = point_from_planes(planes, int(np.prod(shape)))
+    w = direction_weights(steps, sp)
+    pl_sv, pl_ss, se_sv, se_ss, n_points = lattice_from_groups(grouped, shape, steps, sp)
+    sv_sv, sv_err = combine(w, pl_sv, se_sv)
+    sv_ss, ss_err = combine(w, pl_ss, se_ss)
+    return measures(
         vv,
         vv_err,
         sv_sv,
@@ -445,7 +459,7 @@ def image_measures_chunked(
         what="image_measures",
         method=f"voxels-{directions}",
         n_points=n_points,
-        stacklevel=5,
+        stacklevel=5,  # the caller of image_measures (the dask path comes through it)
     )
 
 
@@ -479,7 +493,15 @@ def _regular(chunks):
 
 
 def write_zarr(
-    path, image, /, *, spacing=None, window=None, chunks=None, unit="rve", client=None
+    path: str | os.PathLike,
+    image: Any,
+    /,
+    *,
+    spacing: float | npt.ArrayLike | None = None,
+    window: npt.ArrayLike | None = None,
+    chunks: Any = None,
+    unit: str = "rve",
+    client: Any = None,
 ) -> Path:
     """Store a 3-D image (numpy or dask) as a zarr array (format 3 with zarr >= 3), block by block.
 
@@ -527,7 +549,7 @@ def write_zarr(
     """
     da = _require("dask.array")
     zarr = _require("zarr")
-    if _is_dask(image):
+    if is_dask(image):
         arr = image
     else:
         arr = np.asarray(image)
@@ -547,7 +569,7 @@ def write_zarr(
     win = None if window is None else as_window(window).tolist()
     if not isinstance(unit, str) or not unit:
         raise ValueError(f"unit must be a non-empty string, got {unit!r}")
-    if not _is_dask(arr):
+    if not is_dask(arr):
         arr = da.from_array(arr, chunks="auto" if chunks is None else chunks)
     if chunks is not None:
         arr = arr.rechunk(_normalize_chunks(chunks, arr.shape, arr.dtype))
@@ -583,7 +605,7 @@ def write_zarr(
     return path
 
 
-def read_zarr(path, /):
+def read_zarr(path: str | os.PathLike, /) -> tuple[Any, np.ndarray]:
     """Open a zarr array written by :func:`write_zarr` (or any 3-D zarr array) lazily.
 
     Parameters
@@ -630,9 +652,37 @@ def read_zarr(path, /):
 # --------------------------------------------------------------------------- TIFF by slabs
 
 
-def tiff_pages(image, dtype, convert, client=None):
+def tiff_pages(
+    image: Any,
+    dtype: npt.DTypeLike,
+    convert: Callable[[np.ndarray], np.ndarray],
+    client: Any = None,
+) -> Iterator[np.ndarray]:
     """Yield the z-planes of a dask ``image`` as numpy arrays of ``dtype``, computing one
-    z-slab of blocks (one row of dask chunks along z) at a time (used by ``write_tiff``)."""
+    z-slab of blocks (one row of dask chunks along z) at a time (used by ``write_tiff``).
+
+    Parameters
+    ----------
+    image : (P, M, N) dask.array.Array
+    dtype : numpy dtype
+        Of the pages.
+    convert : callable
+        Applied to each computed slab before the cast (e.g. bool -> 0/255).
+    client : dask.distributed.Client, optional
+        Cluster that computes the slabs (default: dask's default scheduler).
+
+    Yields
+    ------
+    (M, N) ndarray
+        One z-plane, C-contiguous.
+
+    Examples
+    --------
+    >>> import dask.array as da
+    >>> lazy = da.from_array(np.arange(24).reshape(4, 2, 3), chunks=(3, 2, 3))
+    >>> [int(p.sum()) for p in tiff_pages(lazy, np.uint8, lambda a: a + 1)]
+    [21, 57, 93, 129]
+    """
     bounds = np.concatenate([[0], np.cumsum(image.chunks[0])]).astype(int)
     for z0, z1 in itertools.pairwise(bounds):
         slab = np.asarray(_compute([image[z0:z1]], client)[0])

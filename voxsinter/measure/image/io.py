@@ -9,19 +9,29 @@ float64 spacing is stored beside the (rational, hence rounded) resolution tags.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from voxsinter.core.atomic import atomic_path
 from voxsinter.core.validation import as_float, as_spacing
+from voxsinter.measure.image._grid import is_dask
 
 __all__ = ["from_porespy", "read_micrograph", "read_tiff", "to_porespy", "write_tiff"]
 
 _MARK = "voxsinter"  # metadata key: "bool", "labels", "grey"
 
 
-def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
+def write_tiff(
+    path: str | os.PathLike,
+    image: Any,
+    *,
+    spacing: float | npt.ArrayLike | None = None,
+    unit: str = "rve",
+) -> Path:
     """Write a 2-D or 3-D image as a multi-page TIFF that ImageJ reads with its voxel size.
 
     Parameters
@@ -64,7 +74,7 @@ def write_tiff(path, image, *, spacing=None, unit: str = "rve") -> Path:
     """
     import tifffile
 
-    lazy = type(image).__module__.startswith("dask.") and hasattr(image, "chunks")
+    lazy = is_dask(image)
     arr = image if lazy else np.asarray(image)
     if arr.ndim not in (2, 3):
         raise ValueError(f"image must be 2-D (y, x) or 3-D (z, y, x), got shape {arr.shape}")
@@ -173,7 +183,7 @@ def _resolution_spacing(page) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def read_tiff(path, *, ndim: int | None = None):
+def read_tiff(path: str | os.PathLike, *, ndim: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Read a TIFF stack and its voxel size.
 
     Parameters
@@ -249,7 +259,13 @@ def read_tiff(path, *, ndim: int | None = None):
     return image, spacing
 
 
-def read_micrograph(path, *, threshold="otsu", invert: bool = False, pixel_size=None):
+def read_micrograph(
+    path: str | os.PathLike,
+    *,
+    threshold: str | float = "otsu",
+    invert: bool = False,
+    pixel_size: float | npt.ArrayLike | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Read a 2-D micrograph (PNG, TIFF, ...) and threshold it to a bool solid section.
 
     Parameters
@@ -325,7 +341,7 @@ def read_micrograph(path, *, threshold="otsu", invert: bool = False, pixel_size=
     return solid, np.asarray(spacing, dtype=np.float64)
 
 
-def to_porespy(solid) -> np.ndarray:
+def to_porespy(solid: npt.ArrayLike) -> np.ndarray:
     """PoreSpy's image from a voxsinter solid: PoreSpy's ``im`` is True in the pores.
 
     Parameters
@@ -349,8 +365,18 @@ def to_porespy(solid) -> np.ndarray:
     return ~arr
 
 
-def from_porespy(im) -> np.ndarray:
+def from_porespy(im: npt.ArrayLike) -> np.ndarray:
     """A voxsinter solid from PoreSpy's ``im`` (True = pore): ``~im``.
+
+    Parameters
+    ----------
+    im : ndarray of bool
+        True = pore (PoreSpy's convention).
+
+    Returns
+    -------
+    ndarray of bool
+        ``~im`` (True = solid).
 
     Examples
     --------

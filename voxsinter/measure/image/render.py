@@ -1,32 +1,27 @@
-"""Spheres -> voxels: solid and label images of a window of a compact (MODEL.md section 7)."""
+"""Spheres -> voxels: solid and label images of a window of a compact (MODEL.md section 7).
+
+The arguments are checked and the grid laid out by :mod:`~voxsinter.measure.image._grid`, which
+the chunked renderer (:func:`~voxsinter.measure.image.chunked.voxelize_chunked`, what
+``voxelize(..., chunks=...)`` returns) shares, so both give the same voxels.
+"""
 
 from __future__ import annotations
 
-import numbers
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from voxsinter.core.compact import Compact
+from voxsinter.core.defaults import VOXELS
 from voxsinter.core.progress import progress_bar
-from voxsinter.core.validation import as_int, as_window, check_memory
+from voxsinter.core.validation import as_window, check_memory
+from voxsinter.measure.image._grid import as_shape, check_render_args, grid, window_spheres
 
 __all__ = ["voxel_spacing", "voxelize"]
 
 
-def _as_shape(shape) -> tuple[int, int, int]:
-    if isinstance(shape, numbers.Integral) and not isinstance(shape, bool):
-        n = as_int(shape, "shape", min_value=1)
-        return (n, n, n)
-    try:
-        items = tuple(shape)
-    except TypeError:
-        raise TypeError(f"shape must be an int or a tuple (nz, ny, nx), got {shape!r}") from None
-    if len(items) != 3:
-        raise ValueError(f"shape must be an int or a tuple (nz, ny, nx) of 3 ints, got {shape!r}")
-    return tuple(as_int(v, "shape", min_value=1) for v in items)
-
-
-def voxel_spacing(window, shape) -> np.ndarray:
+def voxel_spacing(window: npt.ArrayLike, shape: int | tuple[int, int, int]) -> np.ndarray:
     """Voxel size per image axis (z, y, x) of ``window`` sampled on ``shape`` voxels.
 
     Parameters
@@ -42,33 +37,46 @@ def voxel_spacing(window, shape) -> np.ndarray:
 
     Examples
     --------
+    A window 1 wide in x, 2 in y and 4 in z on 4 voxels per axis:
+
     >>> voxel_spacing(((0, 0, 0), (1, 2, 4)), (4, 4, 4)).tolist()
     [1.0, 0.5, 0.25]
+
+    The spacing of a rendering of a compact's RVE, for its measures in RVE units:
+
+    >>> import voxsinter as vs
+    >>> c = vs.Compact([[0.5, 0.5, 0.5]], [0.3], box=1.0)
+    >>> sp = vs.voxel_spacing(c.rve, (8, 16, 32))
+    >>> sp.tolist()
+    [0.125, 0.0625, 0.03125]
+    >>> m = vs.image_measures(vs.voxelize(c, (8, 16, 32)), spacing=sp, directions=3)
+    >>> round(m.vv, 4)                           # the ball: 4/3 pi 0.3^3 = 0.1131
+    0.1133
     """
     w = as_window(window)
-    nz, ny, nx = _as_shape(shape)
-    size = w[1] - w[0]
-    return np.array([size[2] / nz, size[1] / ny, size[0] / nx])
+    _, h = grid(w, as_shape(shape))
+    return h[::-1].copy()
 
 
 def voxelize(
     compact: Compact,
-    shape=256,
+    shape: int | tuple[int, int, int] = VOXELS,
     *,
-    window=None,
+    window: npt.ArrayLike | None = None,
     labels: bool = False,
     supersample: int = 1,
     progress: bool = False,
-    chunks=None,
-    client=None,
-):
+    chunks: Any = None,
+    client: Any = None,
+) -> Any:
     """Sample the spheres of ``compact`` on a grid of voxel centres.
 
     Parameters
     ----------
     compact : Compact
     shape : int or (nz, ny, nx)
-        Number of voxels per axis in image order; an int means a cube of voxels.
+        Number of voxels per axis in image order; an int means a cube of voxels. Default 256
+        (:data:`voxsinter.core.defaults.VOXELS`).
     window : (2, 3) array_like, optional
         ((x0, y0, z0), (x1, y1, z1)) region imaged; default ``compact.rve``.
     labels : bool
@@ -117,18 +125,8 @@ def voxelize(
     """
     from voxsinter.measure.image import _render_kernels as K
 
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
-    shp = _as_shape(shape)
-    w = compact.rve if window is None else as_window(window)
-    ss = as_int(supersample, "supersample", min_value=1, max_value=64)
-    if not isinstance(labels, (bool, np.bool_)):
-        raise TypeError(f"labels must be True or False, got {labels!r}")
-    if labels and ss > 1:
-        raise ValueError("supersample > 1 gives a partial-volume image; it needs labels=False")
+    shp, w, ss = check_render_args(compact, shape, window, labels, supersample)
     nvox = shp[0] * shp[1] * shp[2]
-    if labels and compact.n >= 2**31 - 1:
-        raise ValueError(f"labels=True supports up to 2**31 - 2 spheres, got {compact.n}")
     if chunks is not None:
         if ss > 1:
             raise ValueError("chunks= supports supersample=1 only (bool or label images)")
@@ -145,14 +143,8 @@ def voxelize(
     if ss > 1:
         check_memory(shp[1] * shp[2] * (ss * ss + 8) * 2, "supersample", what="work buffer")
 
-    keep = compact.meets(w)
-    idx = np.flatnonzero(keep)
-    centers = np.ascontiguousarray(compact.centers[idx])
-    radii = np.ascontiguousarray(compact.radii[idx])
-    cx, cy, cz = (np.ascontiguousarray(centers[:, a]) for a in range(3))
-    lo = np.ascontiguousarray(w[0], dtype=np.float64)
-    size = w[1] - w[0]
-    h = np.array([size[0] / shp[2], size[1] / shp[1], size[2] / shp[0]])  # (hx, hy, hz)
+    idx, cx, cy, cz, radii = window_spheres(compact, w)
+    lo, h = grid(w, shp)  # (x0, y0, z0), (hx, hy, hz)
     shape_arr = np.array(shp, dtype=np.int64)
     off = np.zeros(3, np.int64)
 

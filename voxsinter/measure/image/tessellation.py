@@ -18,12 +18,16 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage as ndi
 
+from voxsinter.core.defaults import TESSELLATION_EVERY
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_float, as_float_array, as_int, as_spacing, choice
+from voxsinter.measure.image._grid import is_dask
 
 __all__ = [
     "MOVES",
@@ -441,7 +445,13 @@ def _saf(ca, pa):
 
 
 def tessellate(
-    section, /, *, spacing=None, connectivity=1, include_edge=False, backend="auto"
+    section: npt.ArrayLike,
+    /,
+    *,
+    spacing: float | npt.ArrayLike | None = None,
+    connectivity: int = 1,
+    include_edge: bool = False,
+    backend: str = "auto",
 ) -> CellTable:
     """SKIZ tessellation of one 2-D section: one cell per pore, cell and pore areas, SAF.
 
@@ -558,16 +568,16 @@ def _plane_indices(n: int, every: int) -> np.ndarray:
 
 
 def tessellate_sections(
-    solid,
+    solid: Any,
     /,
     *,
-    every=8,
-    axes=(0, 1, 2),
-    spacing=None,
-    connectivity=1,
-    include_edge=False,
-    backend="auto",
-    progress=False,
+    every: int = TESSELLATION_EVERY,
+    axes: int | Sequence[int] = (0, 1, 2),
+    spacing: float | npt.ArrayLike | None = None,
+    connectivity: int = 1,
+    include_edge: bool = False,
+    backend: str = "auto",
+    progress: bool = False,
 ) -> CellTable:
     """Tessellate evenly spaced planes normal to each axis of a 3-D image; cells pooled.
 
@@ -579,7 +589,8 @@ def tessellate_sections(
         the same cells.
     every : int
         Distance between planes in voxels; planes at every//2, every//2 + every, ... on each axis
-        (64 planes per axis for N = 512 and every = 8).
+        (64 planes per axis for N = 512 and every = 8). Default 8
+        (:data:`voxsinter.core.defaults.TESSELLATION_EVERY`).
     axes : sequence of int
         Axes the planes are normal to (0 = z, 1 = y, 2 = x).
     spacing : float or (3,) array_like, optional
@@ -613,7 +624,7 @@ def tessellate_sections(
     >>> cells.n, cells.ca.tolist(), cells.sections[cells.section].tolist()
     (3, [256.0, 256.0, 256.0], [[0, 6], [1, 6], [2, 6]])
     """
-    lazy = type(solid).__module__.startswith("dask.") and hasattr(solid, "chunks")
+    lazy = is_dask(solid)
     arr = solid if lazy else np.asarray(solid)
     if arr.ndim != 3:
         hint = " (use tessellate for a 2-D section)" if arr.ndim == 2 else ""
@@ -713,7 +724,13 @@ def _argmax_centre(counts, xc, yc):
 
 
 def saf_ca_map(
-    cells, *, bins=(20, 20), ca_range=None, saf_range=(0.0, 1.0), smooth=1.0, vv=None
+    cells: CellTable,
+    *,
+    bins: int | tuple[int, int] = (20, 20),
+    ca_range: tuple[float, float] | None = None,
+    saf_range: tuple[float, float] = (0.0, 1.0),
+    smooth: float = 1.0,
+    vv: float | None = None,
 ) -> SafCaMap:
     """Frequency map of cells by log10(CA/SA) and SAF, with its peak.
 
@@ -833,7 +850,9 @@ def _classify(dx: float, dy: float, tx: float, ty: float) -> str:
     return {0: "a", 1: "d", -1: "e"}[sx]
 
 
-def peak_path(maps, *, vv=None, smoothed=True) -> PeakPath:
+def peak_path(
+    maps: Sequence[SafCaMap], *, vv: npt.ArrayLike | None = None, smoothed: bool = True
+) -> PeakPath:
     """Follow the peak of a series of SAF-CA maps and classify each move (MODEL.md 9).
 
     Parameters
