@@ -2,7 +2,7 @@
 
 Expected values are the in-memory results (themselves tested against closed forms and oracles in
 test_render.py / test_stereology.py) and, for the voxels, an independent NumPy oracle of the
-voxel-centre rule of MODEL.md section 7.
+voxel-centre rule of docs/model.md §7.
 """
 
 import math

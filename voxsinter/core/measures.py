@@ -1,4 +1,4 @@
-"""The Measures result shared by sphere geometry and image stereology (MODEL.md section 8)."""
+"""The Measures result shared by sphere geometry and image stereology (docs/model.md §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reference structures with closed-form stereology (MODEL.md section 10).
+"""Reference structures with closed-form stereology (docs/model.md §10).
 
 These are the yardsticks the tests and benchmarks measure every estimator against.
 """

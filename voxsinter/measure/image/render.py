@@ -1,4 +1,4 @@
-"""Spheres -> voxels: solid and label images of a window of a compact (MODEL.md section 7).
+"""Spheres -> voxels: solid and label images of a window of a compact (docs/model.md §7).
 
 The arguments are checked and the grid laid out by :mod:`~voxsinter.measure.image._grid`, which
 the chunked renderer (:func:`~voxsinter.measure.image.chunked.voxelize_chunked`, what

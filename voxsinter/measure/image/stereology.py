@@ -1,4 +1,4 @@
-"""Classical stereology on any image stack: point counts and line intercepts (MODEL.md section 8).
+"""Classical stereology on any image stack: point counts and line intercepts (docs/model.md §8).
 
 Works on our voxel renderings and on real images (a thresholded micro-CT stack, a watershed label
 image of grains, an SEM section). Everything is counted on the image lattice itself: test points
@@ -106,9 +106,9 @@ def image_measures(
     S_V = 2 sum_d w_d P_L(v_d) (Crofton; see :func:`direction_weights` for the w_d). For 3 axes
     w_d = 1/3; for 13 directions with isotropic spacing w = 0.0915558 (axes), 0.0739613 (face
     diagonals), 0.0703913 (body diagonals). For each direction the exact P_L of a flat interface
-    of normal n is |n . v_d| S_V-per-area: the only bias is the quadrature over directions
-    (axis-aligned surfaces exact with 3 directions; at most a few percent for 13) plus
-    boundaries closer than one step.
+    of normal n is |n . v_d| S_V-per-area: the only bias is the quadrature over directions plus
+    boundaries closer than one step. The quadrature is exact for isotropic structures; a single
+    plane normal to an axis reads 2/3 of its area with 3 directions and 0.93 with 13.
 
     Standard errors of S_V: for each direction the transitions are grouped by the plane of
     lines they lie in (planes normal to an axis the step does not move along; body diagonals by

@@ -1,6 +1,6 @@
 """SKIZ tessellation of 2-D sections, SAF vs cell-area maps and the path of their peak.
 
-MODEL.md section 9. In a 2-D section (True = solid) the pores (connected void regions) are the
+docs/model.md §9. In a 2-D section (True = solid) the pores (connected void regions) are the
 features; every pixel goes to its nearest pore by exact Euclidean distance (the skeleton by
 influence zones, SKIZ), which cuts the section into one cell per pore. For each cell: cell area
 CA, pore area PA and solid area fraction SAF = 1 - PA/CA, with CA normalised by the section area
@@ -49,7 +49,7 @@ _SEARCH_TOL = 1e-5
 # Largest table of offsets kept (entries); beyond its radius scipy's feature transform decides.
 _MAX_TABLE = 1 << 21
 
-#: Peak moves of MODEL.md section 9 and what they are read as.
+#: Peak moves of docs/model.md §9 and what they are read as.
 MOVES = {
     "a": "SAF up, CA same: pore shrinkage",
     "b": "CA up, SAF same: pore coalescence",
@@ -220,7 +220,7 @@ class PeakPath:
     vv : (m,) ndarray of float64 or None
         Solid fraction of each map (given, or taken from the maps), None if unknown.
     moves : tuple of str, length m - 1
-        Class of each move: "a"-"e" (MODEL.md 9), "none", "other" or "n/a" (see `MOVES`).
+        Class of each move: "a"-"e" (docs/model.md §9), "none", "other" or "n/a" (see `MOVES`).
     d_log_ca, d_saf : (m - 1,) ndarray of float64
         Each move's size along log10(CA/SA) and SAF.
     ca_step, saf_step : (m - 1,) ndarray of float64
@@ -853,7 +853,7 @@ def _classify(dx: float, dy: float, tx: float, ty: float) -> str:
 def peak_path(
     maps: Sequence[SafCaMap], *, vv: npt.ArrayLike | None = None, smoothed: bool = True
 ) -> PeakPath:
-    """Follow the peak of a series of SAF-CA maps and classify each move (MODEL.md 9).
+    """Follow the peak of a series of SAF-CA maps and classify each move (docs/model.md §9).
 
     Parameters
     ----------
@@ -872,8 +872,8 @@ def peak_path(
     -----
     A move (d log10(CA/SA), d SAF) between consecutive maps is "same" along an axis when it is
     smaller than one bin of the coarser of the two maps on that axis (so with common bins: the
-    same bin); otherwise it is up/right (positive) or down/left (negative). Classes, MODEL.md 9:
-    (a) SAF up, CA same: pore shrinkage; (b) CA up, SAF same: coalescence; (c) CA down, SAF same:
+    same bin); otherwise it is up/right (positive) or down/left (negative). Classes
+    (docs/model.md §9): (a) SAF up, CA same: pore shrinkage; (b) CA up, SAF same: coalescence; (c) CA down, SAF same:
     break-up; (d) SAF up, CA up: shrinkage and elimination of small pores; (e) SAF up, CA down:
     break-up with shrinkage; "none" both same; "other" SAF down (fits none); "n/a" when either
     map is empty.
