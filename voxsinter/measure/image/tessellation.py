@@ -873,10 +873,10 @@ def peak_path(
     A move (d log10(CA/SA), d SAF) between consecutive maps is "same" along an axis when it is
     smaller than one bin of the coarser of the two maps on that axis (so with common bins: the
     same bin); otherwise it is up/right (positive) or down/left (negative). Classes
-    (docs/model.md §9): (a) SAF up, CA same: pore shrinkage; (b) CA up, SAF same: coalescence; (c) CA down, SAF same:
-    break-up; (d) SAF up, CA up: shrinkage and elimination of small pores; (e) SAF up, CA down:
-    break-up with shrinkage; "none" both same; "other" SAF down (fits none); "n/a" when either
-    map is empty.
+    (docs/model.md §9): (a) SAF up, CA same: pore shrinkage; (b) CA up, SAF same: coalescence;
+    (c) CA down, SAF same: break-up; (d) SAF up, CA up: shrinkage and elimination of small
+    pores; (e) SAF up, CA down: break-up with shrinkage; "none" both same; "other" SAF down
+    (fits none); "n/a" when either map is empty.
 
     Examples
     --------
