@@ -114,3 +114,56 @@ def test_empty_map_and_bad_inputs(tmp_path):
         plot.plot_peak_path([1, 2])
     with pytest.raises(ValueError, match="this very section"):
         plot.plot_section_cells(np.ones((5, 5), bool), vs.tessellate(np.ones((6, 6), bool)))
+
+
+def _study_table():
+    """A study-like results table: two sphere methods and voxels, NaN errors where exact."""
+    from voxsinter.core.results import ResultsTable
+
+    table = ResultsTable()
+    for k, vv in enumerate([0.6, 0.75, 0.9]):
+        row = table.append({"step": k, "label": f"vv={vv:g}", "scale": np.nan})
+        for prefix, err in (("spheres_exact", 0.0), ("spheres_mc", 0.01), ("voxels", np.nan)):
+            m = vs.Measures(vv=vv, sv_ss=10 * k, sv_sv=60 - 10 * k, vv_err=err, sv_ss_err=err)
+            table.add_measures(row, prefix, m)
+    return table
+
+
+def test_densification_of_a_results_table(tmp_path):
+    table = _study_table()
+    fig = plot.plot_densification(table, measure=["spheres_exact", "voxels"], title="study")
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["spheres_exact", "voxels"]
+    np.testing.assert_allclose(ax.lines[0].get_ydata(), table.column("spheres_exact_sss"))
+    assert ax.get_title() == "study"
+    not_blank(png_pixels(fig, tmp_path / "curve.png"))
+    every = plot.plot_densification(table)  # every source of a single table
+    assert len(every.axes[0].get_legend().get_texts()) == 3
+    with pytest.raises(ValueError, match="measure must be one of"):
+        plot.plot_densification(table, measure="spheres_qmc")
+
+
+def test_size_distribution_png(tmp_path):
+    r = vs.lognormal_radii(2000, median=0.03, cv=0.24, rng=2)
+    fig = plot.plot_size_distribution(r, title="sizes")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "radius (RVE units)" and ax.get_title() == "sizes"
+    fit = ax.get_lines()[0]
+    assert "log-normal fit" in fit.get_label()
+    not_blank(png_pixels(fig, tmp_path / "sizes.png"))
+    one = plot.plot_size_distribution(np.full(10, 0.5))  # sigma 0: no fitted curve
+    assert one.axes[0].get_lines() == []
+    with pytest.raises(ValueError, match="radii"):
+        plot.plot_size_distribution([])
+
+
+def test_save_figure_is_atomic_and_pyplot_free(tmp_path, section):
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    path = plot.save_figure(plot.plot_section_cells(section), tmp_path / "sub" / "cells.png")
+    assert path == tmp_path / "sub" / "cells.png"
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in path.parent.iterdir()] == ["cells.png"]  # no temporary left
+    plot.save_figure(plot.plot_saf_ca_map(vs.saf_ca_map(vs.tessellate(section))), path)
+    assert plt.get_fignums() == before

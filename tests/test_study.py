@@ -37,10 +37,15 @@ def _not_blank(path):
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
+    import matplotlib.pyplot as plt
+
     out = tmp_path_factory.mktemp("quick")
+    figures = plt.get_fignums()
     t0 = time.perf_counter()
     res = run_scene(DATA / "quick.toml", out=out)
-    return res, time.perf_counter() - t0
+    seconds = time.perf_counter() - t0
+    assert plt.get_fignums() == figures  # every figure drawn without pyplot state
+    return res, seconds
 
 
 def test_quick_scene_completes_with_every_output(quick_run):
@@ -206,6 +211,13 @@ def test_interrupt_then_resume_gives_the_uninterrupted_result(
     assert csv_path.read_bytes() == reference.read_bytes()
 
 
+def test_bench_is_not_a_command_of_the_package():
+    """The benchmarks live in the repository (python -m benchmarks), not in the package."""
+    with pytest.raises(SystemExit) as info:
+        cli_main(["bench"])
+    assert info.value.code == 2
+
+
 def test_resume_refuses_a_different_scene(tmp_path):
     scene = tmp_path / "small.toml"
     scene.write_text(_SMALL)
@@ -274,6 +286,62 @@ def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, mon
     taken.clear()
     run_scene(scene, out=cut, progress=False, resume=True)
     assert taken == list(range(6, total))  # resumed at the checkpoint of step 6, not at green
+    assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
+
+
+def test_lpr_study_stopped_between_steps_resumes_at_the_stop(tmp_path, monkeypatch):
+    """The first Ctrl-C while a step of an LPR study is measured: the run stops after that step,
+    writing the LPR checkpoint where the run stands, and --resume continues the LPR run from
+    there (no step taken twice) to the table of an uninterrupted run, byte for byte."""
+    import voxsinter.workflow.study as study
+    from voxsinter.sintering import lpr as L
+
+    scene = tmp_path / "lpr.toml"
+    scene.write_text(_LPR)
+    monkeypatch.setattr(study, "LPR_CHECKPOINT_SECONDS", 1e9)  # only the stop writes one
+    step = L.LPRRun.step
+    taken = []
+
+    def counted_step(self):
+        taken.append(self.last.step)
+        return step(self)
+
+    monkeypatch.setattr(L.LPRRun, "step", counted_step)
+    run_scene(scene, out=tmp_path / "whole", progress=False)
+    total = len(taken)
+    taken.clear()
+    ctrl_c = threading.Event()
+    measure = study.measure_step
+
+    def measure_then_ctrl_c(folder, step, *args, **kwargs):
+        row = measure(folder, step, *args, **kwargs)
+        if step.number == 1:
+            ctrl_c.set()  # as the signal handler does, while step 1 is measured
+        return row
+
+    real = study._stop_on_first_ctrl_c
+
+    @contextmanager
+    def flag(say):
+        with real(say):
+            yield ctrl_c
+
+    monkeypatch.setattr(study, "measure_step", measure_then_ctrl_c)
+    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", flag)
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out=cut, progress=False)
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "interrupted"
+    assert [r["label"] for r in _rows(cut / "results.csv")] == ["green", "vv=0.64"]
+    assert (cut / "compacts" / "lpr_target_00.npz").exists()
+    assert (cut / "compacts" / "lpr_checkpoint.npz").exists()
+    reached = len(taken)
+    assert 0 < reached < total
+    monkeypatch.setattr(study, "measure_step", measure)
+    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", real)
+    taken.clear()
+    run_scene(scene, out=cut, progress=False, resume=True)
+    assert taken == list(range(reached, total))
     assert (cut / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
 
 

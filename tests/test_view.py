@@ -68,3 +68,12 @@ def test_bad_arguments(tmp_path, small_compact):
     with pytest.raises(ValueError, match="solid"):
         view.write_voxel_view(np.zeros((4, 4)), tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
+
+
+def test_matplotlib_views_leave_no_pyplot_state(tmp_path, small_compact):
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    view.write_compact_view(small_compact, tmp_path / "c.png", backend="matplotlib")
+    view.write_voxel_view(_ball_image(), tmp_path / "v.png", backend="matplotlib")
+    assert plt.get_fignums() == before

@@ -8,156 +8,103 @@ Sbar_SS with their standard errors. The standard plot is Sbar_SS against V_V^S
 
 from __future__ import annotations
 
-import math
-import numbers
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from voxsinter.core.atomic import write_text
 from voxsinter.core.compact import Compact
+from voxsinter.core.defaults import DIRECTIONS, N_POINTS, SPHERE_METHOD
+from voxsinter.core.measures import Measures
 from voxsinter.core.progress import progress_bar
+from voxsinter.core.results import MEASURE_COLUMNS, ResultsTable
 from voxsinter.core.validation import as_int, as_rng, choice
+from voxsinter.sintering.run import sinter
 
 __all__ = ["MEASURE_FIELDS", "DensificationCurve", "densification_curve"]
 
 #: Per-measure columns, each prefixed with the measure name ("spheres_vv", "voxels_sss_err", ...).
-MEASURE_FIELDS = (
-    "vv",
-    "vv_err",
-    "sv_ss",
-    "sv_ss_err",
-    "sv_sv",
-    "sv_sv_err",
-    "sss",
-    "sss_err",
-    "method",
-)
+MEASURE_FIELDS = (*MEASURE_COLUMNS, "method")
 
 _MEASURES = ("spheres", "voxels")
 _SPHERE_METHODS = ("exact", "qmc", "mc")
+_MODELS = ("isotropic", "mass_conserving")
 _DEFAULT_TOP = 0.97
 
 
-@dataclass(frozen=True, slots=True)
-class DensificationCurve:
-    """A densification path: one row (a dict) per sintering step.
+class DensificationCurve(ResultsTable):
+    """A densification path: a :class:`~voxsinter.core.results.ResultsTable` with one row per
+    sintering step, plus the compacts.
 
-    Attributes
+    Parameters
     ----------
-    rows : list of dict
-        One dict per step with the keys in ``columns``: ``step``, ``scale`` (radius growth) or
-        ``shrinkage`` (mass conserving), ``target_vv`` (NaN where the step was given by scale or
-        shrinkage), ``solver_vv`` (V_V^S reached by the sintering solver), ``solver_method``, and
-        per measure source m: ``m_vv, m_vv_err, m_sv_ss, m_sv_ss_err, m_sv_sv, m_sv_sv_err,
-        m_sss, m_sss_err, m_method``.
-    columns : tuple of str
-        Column names in table order.
+    rows : iterable of dict
+        One dict per step with the keys in ``columns``: ``step``, ``scale`` (model "isotropic")
+        or ``shrinkage`` (model "mass_conserving"), ``target_vv`` (NaN where the step was given
+        by scale or shrinkage), ``solver_vv`` (V_V^S reached by the sintering solver),
+        ``solver_method``, and per measure source m: ``m_vv, m_vv_err, m_sv_ss, m_sv_ss_err,
+        m_sv_sv, m_sv_sv_err, m_sss, m_sss_err, m_method``.
+    columns : iterable of str, optional
+        Column names in table order (default: the keys of the rows).
     measures : tuple of str
         Measure sources ("spheres", "voxels").
-    method : str
-        Sintering model ("radius_growth" or "mass_conserving").
+    model : str
+        Sintering model ("isotropic" or "mass_conserving").
     compacts : tuple of Compact
         The sintered compact of every step (not compared, not shown in the repr).
 
     Examples
     --------
-    >>> c = DensificationCurve(rows=[{"step": 0, "x": 1.5}], columns=("step", "x"),
-    ...                        measures=(), method="radius_growth")
+    >>> c = DensificationCurve(rows=[{"step": 0, "x": 1.5}], columns=("step", "x"))
     >>> c.column("x").tolist(), len(c)
     ([1.5], 1)
     """
 
-    rows: list
-    columns: tuple
-    measures: tuple
-    method: str
-    compacts: tuple = field(default=(), repr=False, compare=False)
+    def __init__(
+        self,
+        rows: Iterable[Mapping] = (),
+        columns: Iterable[str] | None = None,
+        *,
+        measures: Sequence[str] = (),
+        model: str = "isotropic",
+        compacts: Sequence[Compact] = (),
+    ):
+        super().__init__(rows, columns)
+        self.measures = tuple(measures)
+        self.model = model
+        self.compacts = tuple(compacts)
 
-    def __len__(self) -> int:
-        return len(self.rows)
+    def __eq__(self, other: object) -> bool:
+        same = super().__eq__(other)
+        if same is NotImplemented or not same:
+            return same
+        return (self.measures, self.model) == (other.measures, other.model)
 
-    def column(self, name: str) -> np.ndarray:
-        """One column as an array (float64 for numbers, object for text)."""
-        if name not in self.columns:
-            raise ValueError(f"name must be one of {', '.join(self.columns)}; got {name!r}")
-        values = [row[name] for row in self.rows]
-        if all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
-            return np.array(values, dtype=np.float64)
-        return np.array(values, dtype=object)
+    __hash__ = None
 
-    def to_csv(self, path) -> Path:
-        """Write the table as CSV (header line, one line per step), atomically.
-
-        Numbers are written with full precision (``repr``); NaN as ``nan``.
-        """
-        path = Path(path)
-        lines = [",".join(self.columns)]
-        for row in self.rows:
-            lines.append(",".join(_cell(row[c]) for c in self.columns))
-        write_text(path, "\n".join(lines) + "\n")
-        return path
-
-
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    text = str(v)
-    if any(ch in text for ch in ',"\n'):
-        text = '"' + text.replace('"', '""') + '"'
-    return text
-
-
-def _measure_spheres(c: Compact, sphere_method, n_points, rng):
-    from voxsinter.measure.spheres.sampling import sphere_measures
-
-    return sphere_measures(c, window=c.rve, method=sphere_method, n_points=n_points, rng=rng)
-
-
-def _measure_voxels(c: Compact, voxel_shape, directions):
-    from voxsinter.measure.image.render import voxel_spacing, voxelize
-    from voxsinter.measure.image.stereology import image_measures
-
-    labels = voxelize(c, voxel_shape, window=c.rve, labels=True)
-    spacing = voxel_spacing(c.rve, labels.shape)
-    return image_measures(labels, spacing=spacing, directions=directions)
-
-
-def _check_available(measures) -> None:
-    import importlib.util
-
-    need = {
-        "spheres": ("voxsinter.measure.spheres.sampling",),
-        "voxels": ("voxsinter.measure.image.render", "voxsinter.measure.image.stereology"),
-    }
-    for m in measures:
-        missing = [mod for mod in need[m] if importlib.util.find_spec(mod) is None]
-        if missing:
-            raise ValueError(
-                f"measures={m!r} needs {', '.join(missing)}, which is not available in this "
-                "installation; leave it out of measures"
-            )
+    def __repr__(self) -> str:
+        return (
+            f"DensificationCurve({len(self.rows)} steps, model={self.model!r}, "
+            f"measures={self.measures})"
+        )
 
 
 def densification_curve(
-    compact,
+    compact: Compact,
     *,
-    vv=None,
-    scale=None,
-    shrinkage=None,
-    measures=("spheres",),
-    sphere_method: str = "exact",
-    voxel_shape=128,
-    directions=13,
-    method: str = "radius_growth",
-    n_points: int = 10**6,
+    vv: ArrayLike | None = None,
+    scale: ArrayLike | None = None,
+    shrinkage: ArrayLike | None = None,
+    measures: str | Sequence[str] = ("spheres",),
+    sphere_method: str = SPHERE_METHOD,
+    voxel_shape: int | tuple[int, int, int] = 128,
+    directions: int | str = DIRECTIONS,
+    model: str = "isotropic",
+    n_points: int = N_POINTS,
     tol: float = 1e-4,
-    vv_method: str = "auto",
+    solver_method: str = SPHERE_METHOD,
     steps: int = 20,
-    rng=None,
+    rng: np.random.Generator | int | None = None,
     progress: bool = False,
 ) -> DensificationCurve:
     """Sinter a compact isotropically to a sequence of states and measure every one.
@@ -180,12 +127,15 @@ def densification_curve(
         Voxels of the RVE image for "voxels".
     directions : {3, 13, "iur"}
         Test-line directions of the image measures.
-    method : {"radius_growth", "mass_conserving"}
-        Sintering model.
+    model : {"isotropic", "mass_conserving"}
+        Sintering model (radius growth, or the mass-conserving variant).
     n_points : int
         Point budget of the "qmc"/"mc" sphere measures.
-    tol, vv_method
-        Passed to :func:`voxsinter.sinter_isotropic`.
+    tol : float
+        Tolerance on V_V^S of the sintering solve (:func:`voxsinter.sinter_isotropic`).
+    solver_method : {"exact", "qmc", "lattice"}
+        Source of V_V^S of the sintering solve (``sphere_method`` of
+        :func:`voxsinter.sinter_isotropic`; the ``solver_method`` column).
     steps : int
         Number of steps (>= 2) of the default targets (ignored when targets are given).
     rng : numpy.random.Generator, int or None
@@ -202,7 +152,8 @@ def densification_curve(
     Notes
     -----
     Sbar_SS = S_V^SS / (S_V^SS + S_V^SV) with the first-order error propagated from the errors
-    of S_V^SS and S_V^SV (:attr:`voxsinter.Measures.sss_err`).
+    of S_V^SS and S_V^SV (:attr:`voxsinter.Measures.sss_err`). The states come from
+    :func:`voxsinter.sintering.run.sinter` with every target solved in one call.
 
     Examples
     --------
@@ -211,8 +162,6 @@ def densification_curve(
     >>> [round(float(x), 4) for x in curve.column("spheres_sss")]
     [0.0, 0.3143]
     """
-    from voxsinter.sintering.isotropic import sinter_isotropic
-
     if not isinstance(compact, Compact):
         raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
     if isinstance(measures, str):
@@ -225,81 +174,91 @@ def densification_curve(
     if len(set(measures)) != len(measures):
         raise ValueError(f"measures has repeated entries: {measures}")
     sphere_method = choice(sphere_method, "sphere_method", _SPHERE_METHODS)
-    method = choice(method, "method", ("radius_growth", "mass_conserving"))
+    model = choice(model, "model", _MODELS)
     if directions not in (3, 13, "iur"):
         raise ValueError(f"directions must be one of 3, 13, 'iur'; got {directions!r}")
     n_points = as_int(n_points, "n_points", min_value=1000)
     steps = as_int(steps, "steps", min_value=2)
-    _check_available(measures)
     gen = as_rng(rng)
 
     named = {"vv": vv, "scale": scale, "shrinkage": shrinkage}
     given = [k for k, v in named.items() if v is not None]
     if len(given) > 1:
         raise ValueError(f"give at most one of vv, scale, shrinkage; got {given}")
-    if not given:
-        states = _default_states(compact, method, tol, vv_method, steps, progress)
-    else:
-        states = sinter_isotropic(
+    solve = {"tol": tol, "sphere_method": solver_method}
+    if given:
+        states = sinter(
             compact,
+            model=model,
             **{given[0]: named[given[0]]},
-            method=method,
-            tol=tol,
-            vv_method=vv_method,
+            independent=False,
             progress=progress,
+            **solve,
         )
+    else:
+        states = _default_states(compact, model, steps, progress, solve)
+    states = list(states)
 
-    amount = "scale" if method == "radius_growth" else "shrinkage"
-    columns = ["step", amount, "target_vv", "solver_vv", "solver_method"]
-    for m in measures:
-        columns += [f"{m}_{f}" for f in MEASURE_FIELDS]
+    amount = "scale" if model == "isotropic" else "shrinkage"
+    curve = DensificationCurve(
+        columns=("step", amount, "target_vv", "solver_vv", "solver_method"),
+        measures=measures,
+        model=model,
+        compacts=[s.compact for s in states],
+    )
     streams = gen.spawn(len(states))
-    rows = []
     bar = progress_bar(range(len(states)), desc="measures", enabled=progress, unit="step")
     for k in bar:
-        c = states[k]
-        rec = c.info["sintering"]
-        target = rec.get("target_vv")
-        row = {
-            "step": k,
-            amount: float(rec[amount]),
-            "target_vv": math.nan if target is None else float(target),
-            "solver_vv": float(rec["vv"]),
-            "solver_method": str(rec["vv_method"]),
-        }
-        for m in measures:
-            if m == "spheres":
-                res = _measure_spheres(c, sphere_method, n_points, streams[k])
-            else:
-                res = _measure_voxels(c, voxel_shape, directions)
-            d = res.as_dict()
-            for f in MEASURE_FIELDS:
-                row[f"{m}_{f}"] = d[f] if f == "method" else float(d[f])
-        rows.append(row)
-    return DensificationCurve(
-        rows=rows,
-        columns=tuple(columns),
-        measures=measures,
-        method=method,
-        compacts=tuple(states),
-    )
-
-
-def _default_states(compact, method, tol, vv_method, steps, progress):
-    """The green compact plus ``steps - 1`` targets evenly spaced in V_V^S up to 0.97."""
-    from voxsinter.sintering.isotropic import sinter_isotropic
-
-    key = "scale" if method == "radius_growth" else "shrinkage"
-    (green,) = sinter_isotropic(
-        compact, **{key: [1.0 if key == "scale" else 0.0]}, method=method, vv_method=vv_method
-    )
-    g = green.info["sintering"]["vv"]
-    if not g < _DEFAULT_TOP - 0.01:
-        raise ValueError(
-            f"the compact's density {g:.4f} is already at or above {_DEFAULT_TOP}; pass vv= targets"
+        state = states[k]
+        c = state.compact
+        row = curve.append(
+            {
+                "step": k,
+                amount: getattr(state, amount),
+                "target_vv": state.target_vv,
+                "solver_vv": state.vv,
+                "solver_method": _solver_method(c),
+            }
         )
-    targets = np.linspace(g, _DEFAULT_TOP, steps)[1:]
-    rest = sinter_isotropic(
-        compact, vv=targets, method=method, tol=tol, vv_method=vv_method, progress=progress
-    )
+        for m in measures:
+            res = (
+                _measure_spheres(c, sphere_method, n_points, streams[k])
+                if m == "spheres"
+                else _measure_voxels(c, voxel_shape, directions)
+            )
+            curve.add_measures(row, m, res, method=True)
+    return curve
+
+
+def _solver_method(c: Compact) -> str:
+    rec = c.info.get("sintering", {})
+    return str(rec.get("vv_method", rec.get("sphere_method", "")))
+
+
+def _measure_spheres(c: Compact, sphere_method, n_points, rng) -> Measures:
+    from voxsinter.measure.spheres.sampling import sphere_measures
+
+    return sphere_measures(c, window=c.rve, method=sphere_method, n_points=n_points, rng=rng)
+
+
+def _measure_voxels(c: Compact, voxel_shape, directions) -> Measures:
+    from voxsinter.measure.image.render import voxel_spacing, voxelize
+    from voxsinter.measure.image.stereology import image_measures
+
+    labels = voxelize(c, voxel_shape, window=c.rve, labels=True)
+    spacing = voxel_spacing(c.rve, labels.shape)
+    return image_measures(labels, spacing=spacing, directions=directions)
+
+
+def _default_states(compact, model, steps, progress, solve):
+    """The green compact plus ``steps - 1`` targets evenly spaced in V_V^S up to 0.97."""
+    neutral = {"scale": [1.0]} if model == "isotropic" else {"shrinkage": [0.0]}
+    (green,) = sinter(compact, model=model, **neutral, sphere_method=solve["sphere_method"])
+    if not green.vv < _DEFAULT_TOP - 0.01:
+        raise ValueError(
+            f"the compact's density {green.vv:.4f} is already at or above {_DEFAULT_TOP}; "
+            "pass vv= targets"
+        )
+    targets = np.linspace(green.vv, _DEFAULT_TOP, steps)[1:]
+    rest = sinter(compact, model=model, vv=targets, independent=False, progress=progress, **solve)
     return [green, *rest]

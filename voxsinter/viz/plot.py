@@ -3,18 +3,37 @@
 Every function takes an optional matplotlib ``Axes`` and returns the ``Figure`` it drew on. When no
 axes are given a new ``matplotlib.figure.Figure`` is made directly (not through pyplot), so
 nothing here touches pyplot's global state or the backend; save the figure with
-``fig.savefig(path)``. Add new figure functions at the end of this module in the same shape.
+``fig.savefig(path)``, or atomically with :func:`save_figure`. Add new figure functions at the end
+of this module in the same shape.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+from voxsinter.core.atomic import atomic_path
+from voxsinter.core.results import ResultsTable
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from voxsinter.measure.image.tessellation import CellTable, PeakPath, SafCaMap
 
 __all__ = [
+    "plot_densification",
     "plot_peak_path",
     "plot_saf_ca_map",
     "plot_saf_ca_map_3d",
     "plot_section_cells",
+    "plot_size_distribution",
+    "save_figure",
 ]
 
 
@@ -61,7 +80,15 @@ def _isopores(ax, ca_edges, levels, saf_min=0.0):
         )
 
 
-def plot_section_cells(section, cells=None, *, ax=None, spacing=None, connectivity=1, title=None):
+def plot_section_cells(
+    section: ArrayLike,
+    cells: CellTable | None = None,
+    *,
+    ax: Axes | None = None,
+    spacing: float | ArrayLike | None = None,
+    connectivity: int = 1,
+    title: str | None = None,
+) -> Figure:
     """A section with its SKIZ cell outlines over the pores.
 
     Parameters
@@ -125,7 +152,14 @@ def plot_section_cells(section, cells=None, *, ax=None, spacing=None, connectivi
     return fig
 
 
-def plot_saf_ca_map(m, *, ax=None, isopores=None, log_counts=False, title=None):
+def plot_saf_ca_map(
+    m: SafCaMap,
+    *,
+    ax: Axes | None = None,
+    isopores: Sequence[float] | None = None,
+    log_counts: bool = False,
+    title: str | None = None,
+) -> Figure:
     """The SAF vs CA map as a 2-D image, with isopore lines and the peak marked.
 
     Parameters
@@ -178,7 +212,7 @@ def plot_saf_ca_map(m, *, ax=None, isopores=None, log_counts=False, title=None):
     return fig
 
 
-def plot_saf_ca_map_3d(m, *, ax=None, title=None):
+def plot_saf_ca_map_3d(m: SafCaMap, *, ax: Axes | None = None, title: str | None = None) -> Figure:
     """The SAF vs CA map as 3-D bars (height = cells per bin).
 
     Parameters
@@ -234,7 +268,14 @@ def plot_saf_ca_map_3d(m, *, ax=None, title=None):
     return fig
 
 
-def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
+def plot_peak_path(
+    path: PeakPath,
+    maps: Sequence[SafCaMap] | None = None,
+    *,
+    ax: Axes | None = None,
+    isopores: Sequence[float] | None = None,
+    title: str | None = None,
+) -> Figure:
     """The peak of each map across densification steps, with each move's class.
 
     Parameters
@@ -330,22 +371,30 @@ def plot_peak_path(path, maps=None, *, ax=None, isopores=None, title=None):
 
 
 def plot_densification(
-    curve_or_curves, *, ax=None, measure=None, labels=None, errorbars=True, title=None
-):
+    curve_or_curves: ResultsTable | Sequence[ResultsTable] | Mapping[str, ResultsTable],
+    *,
+    ax: Axes | None = None,
+    measure: str | Sequence[str] | None = None,
+    labels: Sequence[str] | None = None,
+    errorbars: bool = True,
+    title: str | None = None,
+) -> Figure:
     """Sbar_SS against V_V^S along one or more densification curves, with error bars.
 
     Parameters
     ----------
-    curve_or_curves : DensificationCurve, sequence of them, or dict {label: curve}
-        From `vs.densification_curve`.
+    curve_or_curves : DensificationCurve or ResultsTable, a sequence of them, or dict {label: curve}
+        From `vs.densification_curve`, or any results table with measure columns (a study's
+        results.csv read with `ResultsTable.read_csv`).
     ax : matplotlib Axes, optional
-    measure : str, optional
-        Measure source to draw ("spheres" or "voxels"). Default: every source of a single
-        curve; the first source of each curve when several are given.
+    measure : str or sequence of str, optional
+        Measure source(s) to draw (column prefixes: "spheres", "voxels", "spheres_exact", ...).
+        Default: every source of a single curve; the first source of each curve when several
+        are given.
     labels : sequence of str, optional
         One label per curve (default the dict keys, else "curve 1", "curve 2", ...).
     errorbars : bool
-        Draw one-standard-error bars on both axes.
+        Draw one-standard-error bars on both axes (a NaN error draws no bar).
     title : str, optional
 
     Returns
@@ -362,27 +411,24 @@ def plot_densification(
     >>> from voxsinter.sintering.curve import DensificationCurve
     >>> rows = [{"spheres_vv": 0.6 + 0.1 * k, "spheres_vv_err": 0.0, "spheres_sss": 0.1 * k,
     ...          "spheres_sss_err": 0.0} for k in range(3)]
-    >>> c = DensificationCurve(rows=rows, columns=tuple(rows[0]), measures=("spheres",),
-    ...                        method="radius_growth")
+    >>> c = DensificationCurve(rows=rows, measures=("spheres",))
     >>> fig = plot_densification(c)
     >>> fig.axes[0].get_xlabel()
     'V_V^S'
     """
-    from voxsinter.sintering.curve import DensificationCurve
-
-    if isinstance(curve_or_curves, DensificationCurve):
+    if isinstance(curve_or_curves, ResultsTable):
         curves, names = [curve_or_curves], None
-    elif isinstance(curve_or_curves, dict):
+    elif isinstance(curve_or_curves, Mapping):
         curves, names = list(curve_or_curves.values()), [str(k) for k in curve_or_curves]
     else:
         curves, names = list(curve_or_curves), None
     if not curves:
         raise ValueError("curve_or_curves must hold at least one DensificationCurve")
     for c in curves:
-        if not isinstance(c, DensificationCurve):
+        if not isinstance(c, ResultsTable):
             raise TypeError(
-                "curve_or_curves must be DensificationCurve objects (from "
-                f"vs.densification_curve), got {type(c).__name__}"
+                "curve_or_curves must be DensificationCurve or ResultsTable objects (from "
+                f"vs.densification_curve or ResultsTable.read_csv), got {type(c).__name__}"
             )
     if labels is not None:
         names = [str(s) for s in labels]
@@ -390,17 +436,20 @@ def plot_densification(
             raise ValueError(
                 f"labels must have one entry per curve ({len(curves)}), got {len(names)}"
             )
+    wanted = [measure] if isinstance(measure, str) else measure
     fig, ax = _figure_axes(ax)
     single = len(curves) == 1
     for k, c in enumerate(curves):
-        if measure is not None:
-            if measure not in c.measures:
-                raise ValueError(
-                    f"measure must be one of {c.measures} for curve {k}; got {measure!r}"
-                )
-            sources = [measure]
+        available = tuple(getattr(c, "measures", ()) or c.sources)
+        if wanted is not None:
+            for src in wanted:
+                if src not in available:
+                    raise ValueError(
+                        f"measure must be one of {available} for curve {k}; got {src!r}"
+                    )
+            sources = list(wanted)
         else:
-            sources = list(c.measures) if single else list(c.measures[:1])
+            sources = list(available) if single else list(available[:1])
         for src in sources:
             x, y = c.column(f"{src}_vv"), c.column(f"{src}_sss")
             name = names[k] if names is not None else (None if single else f"curve {k + 1}")
@@ -409,8 +458,8 @@ def plot_densification(
                 ax.errorbar(
                     x,
                     y,
-                    xerr=c.column(f"{src}_vv_err"),
-                    yerr=c.column(f"{src}_sss_err"),
+                    xerr=np.nan_to_num(c.column(f"{src}_vv_err")),
+                    yerr=np.nan_to_num(c.column(f"{src}_sss_err")),
                     marker="o",
                     ms=3.5,
                     lw=1.2,
@@ -427,4 +476,72 @@ def plot_densification(
     return fig
 
 
-__all__.append("plot_densification")
+def plot_size_distribution(
+    radii: ArrayLike, *, ax: Axes | None = None, bins: int = 50, title: str | None = None
+) -> Figure:
+    """Histogram of particle radii with the fitted log-normal density.
+
+    Parameters
+    ----------
+    radii : (n,) array_like of float
+        Radii, e.g. ``compact.radii``.
+    ax : matplotlib Axes, optional
+    bins : int
+        Histogram bins.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    The fit is :func:`voxsinter.fit_lognormal` (median and log-standard deviation sigma); the
+    curve is drawn only when sigma > 0.
+
+    Examples
+    --------
+    >>> import voxsinter as vs
+    >>> fig = plot_size_distribution(vs.lognormal_radii(500, median=1.0, cv=0.24, rng=0))
+    >>> fig.axes[0].get_xlabel()
+    'radius (RVE units)'
+    """
+    from voxsinter.core.sizes import fit_lognormal
+
+    r = np.asarray(radii, dtype=np.float64)
+    if r.ndim != 1 or len(r) == 0:
+        raise ValueError(f"radii must be a non-empty 1-D array, got shape {r.shape}")
+    median, sigma = fit_lognormal(r)
+    fig, ax = _figure_axes(ax, figsize=(5.5, 4.0))
+    ax.hist(r, bins=bins, density=True, alpha=0.6, label=f"{len(r)} radii")
+    if sigma > 0:
+        x = np.linspace(r.min() * 0.9, r.max() * 1.1, 300)
+        pdf = np.exp(-(np.log(x / median) ** 2) / (2 * sigma**2)) / (x * sigma * np.sqrt(2 * np.pi))
+        ax.plot(x, pdf, "k-", label=f"log-normal fit: median {median:.4g}, sigma {sigma:.3f}")
+    ax.set_xlabel("radius (RVE units)")
+    ax.set_ylabel("probability density")
+    ax.legend()
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path:
+    """Write a figure to ``path`` atomically (format from the suffix), cropped to its content.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path
+        The file to write (its folder is created).
+    dpi : int
+        Resolution of raster formats.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    with atomic_path(path, suffix=path.suffix or ".png") as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+    return path

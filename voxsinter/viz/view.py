@@ -17,6 +17,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from voxsinter.core.atomic import atomic_path
 from voxsinter.core.compact import Compact
@@ -43,7 +44,14 @@ print("ok" if img.std() > 0 else "blank")
 
 @functools.cache
 def pyvista_available() -> tuple[bool, str]:
-    """(works, reason): whether pyvista can render off-screen here, probed in a subprocess."""
+    """(works, reason): whether pyvista can render off-screen here, probed in a subprocess.
+
+    Returns
+    -------
+    (bool, str)
+        Whether it works, and a one-line reason (with the fix when it does not). Cached for
+        the process.
+    """
     env = dict(os.environ)
     env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     try:
@@ -77,7 +85,12 @@ def _cutaway_mask(points: np.ndarray, window: np.ndarray) -> np.ndarray:
 
 
 def write_compact_view(
-    compact: Compact, path, *, color_by="radius", size=(900, 800), backend=None
+    compact: Compact,
+    path: str | os.PathLike,
+    *,
+    color_by: str = "radius",
+    size: tuple[int, int] = (900, 800),
+    backend: str | None = None,
 ) -> str:
     """Render the spheres that meet the RVE as a PNG, with one octant cut away.
 
@@ -88,6 +101,8 @@ def write_compact_view(
         PNG to write (atomically).
     color_by : {"radius", "cluster"}
         Colour spheres by radius or by connected cluster of overlapping spheres.
+    size : (int, int)
+        Picture size in pixels (pyvista).
     backend : {None, "pyvista", "matplotlib"}
         None picks pyvista when off-screen rendering works, else matplotlib.
 
@@ -131,8 +146,34 @@ def write_compact_view(
     return backend
 
 
-def write_voxel_view(solid: np.ndarray, path, *, window=None, size=(900, 800), backend=None) -> str:
-    """Render a 3-D bool solid image (z, y, x) as a surface with one octant cut away (PNG)."""
+def write_voxel_view(
+    solid: np.ndarray,
+    path: str | os.PathLike,
+    *,
+    window: ArrayLike | None = None,
+    size: tuple[int, int] = (900, 800),
+    backend: str | None = None,
+) -> str:
+    """Render a 3-D bool solid image (z, y, x) as a surface with one octant cut away (PNG).
+
+    Parameters
+    ----------
+    solid : (nz, ny, nx) ndarray of bool
+    path : path
+        PNG to write (atomically).
+    window : (2, 3) array_like, optional
+        The box the image spans (default the unit cube).
+    size : (int, int)
+        Picture size in pixels (pyvista).
+    backend : {None, "pyvista", "matplotlib"}
+        None picks pyvista when off-screen rendering works, else matplotlib (three mid
+        sections).
+
+    Returns
+    -------
+    str
+        The backend used.
+    """
     solid = np.asarray(solid)
     if solid.ndim != 3 or solid.dtype != bool:
         raise ValueError(
@@ -163,9 +204,33 @@ def write_voxel_view(solid: np.ndarray, path, *, window=None, size=(900, 800), b
     return backend
 
 
-def write_views(green: Compact, final: Compact, outdir, *, voxels=128) -> dict:
-    """The standard views of a study: green and final compacts, and the final voxel RVE."""
-    import voxsinter as vs
+def write_views(
+    green: Compact, final: Compact, outdir: str | os.PathLike, *, voxels: int = 128
+) -> dict:
+    """The standard views of a study: green and final compacts, and the final voxel RVE.
+
+    Parameters
+    ----------
+    green, final : Compact
+        The green and the last sintered compact.
+    outdir : path
+        Folder of the four PNGs: compact_green.png, compact_final.png, voxel_rve_final.png
+        (the solid surface with an octant cut away) and voxel_slices_final.png (three cut
+        planes through the grain labels).
+    voxels : int
+        Voxels per RVE side of the final compact's label image.
+
+    Returns
+    -------
+    dict
+        ``{"backend": "pyvista" or "matplotlib", "reason": why}``.
+
+    Warns
+    -----
+    RuntimeWarning
+        When pyvista cannot render off-screen here and the views fall back to matplotlib.
+    """
+    from voxsinter.measure.image.render import voxelize
 
     outdir = Path(outdir)
     ok, reason = pyvista_available()
@@ -174,19 +239,42 @@ def write_views(green: Compact, final: Compact, outdir, *, voxels=128) -> dict:
         warnings.warn(f"3-D views fall back to matplotlib: {reason}", RuntimeWarning, stacklevel=2)
     write_compact_view(green, outdir / "compact_green.png", backend=backend)
     write_compact_view(final, outdir / "compact_final.png", backend=backend)
-    labels = vs.voxelize(final, voxels, labels=True)
+    labels = voxelize(final, voxels, labels=True)
     write_voxel_view(labels > 0, outdir / "voxel_rve_final.png", window=final.rve, backend=backend)
     write_slices_view(labels, outdir / "voxel_slices_final.png", window=final.rve, backend=backend)
     return {"backend": backend, "reason": reason}
 
 
 def write_slices_view(
-    labels: np.ndarray, path, *, window=None, size=(900, 800), backend=None
+    labels: np.ndarray,
+    path: str | os.PathLike,
+    *,
+    window: ArrayLike | None = None,
+    size: tuple[int, int] = (900, 800),
+    backend: str | None = None,
 ) -> str:
     """Three orthogonal cut planes through a 3-D label (or solid) image, grains in random colours.
 
     Void is drawn black; each grain label gets a colour from a fixed shuffled palette so that
     neighbouring grains differ.
+
+    Parameters
+    ----------
+    labels : (nz, ny, nx) ndarray of int or bool
+    path : path
+        PNG to write (atomically).
+    window : (2, 3) array_like, optional
+        The box the image spans (default the unit cube).
+    size : (int, int)
+        Picture size in pixels (pyvista).
+    backend : {None, "pyvista", "matplotlib"}
+        None picks pyvista when off-screen rendering works, else matplotlib (three mid
+        sections).
+
+    Returns
+    -------
+    str
+        The backend used.
     """
     labels = np.asarray(labels)
     if labels.ndim != 3:
@@ -264,12 +352,9 @@ def _clusters(compact: Compact) -> np.ndarray:
 
 
 def _matplotlib_spheres(centers, radii, scalars, window, path, label):
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(7, 6))
+    fig = Figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     # marker area ~ radius^2 scaled to the axes: a picture, not a measurement
     s = (radii / (window[1] - window[0]).max() * 900) ** 2
@@ -288,13 +373,13 @@ def _matplotlib_spheres(centers, radii, scalars, window, path, label):
     ax.set_ylabel("y")
     ax.set_zlabel("z")
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _matplotlib_slices(solid, path):
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(1, 3, figsize=(10, 3.6))
+    fig = Figure(figsize=(10, 3.6))
+    axes = fig.subplots(1, 3)
     for ax, (name, sl) in zip(
         axes,
         (
@@ -312,4 +397,3 @@ def _matplotlib_slices(solid, path):
         ax.set_title(f"mid-{name} section")
         ax.set_axis_off()
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)

@@ -1,16 +1,20 @@
-"""The ``voxsinter`` command line: run, pack, measure, view, bench, scene."""
+"""The ``voxsinter`` command line: run, pack, measure, view, scene.
+
+(The benchmarks are not part of the installed package: run them from a clone of the repository
+with ``python -m benchmarks``.)
+"""
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from voxsinter import __version__
+from voxsinter.core import defaults as D
 
 
 def _log(msg: str) -> None:
@@ -77,7 +81,7 @@ def _cmd_measure(args) -> int:
     import numpy as np
 
     import voxsinter as vs
-    from voxsinter.core.atomic import write_text
+    from voxsinter.core.results import ResultsTable
 
     image, spacing = vs.read_tiff(args.image)
     if image.ndim != 3:
@@ -90,26 +94,16 @@ def _cmd_measure(args) -> int:
         "shape": "x".join(map(str, image.shape)),
         "spacing": " ".join(repr(float(s)) for s in spacing),
     }
-    for key in ("vv", "vv_err", "sv_ss", "sv_ss_err", "sv_sv", "sv_sv_err"):
-        row[f"voxels_{key}"] = getattr(m, key)
-    row["voxels_sss"], row["voxels_sss_err"] = m.sss, m.sss_err
+    ResultsTable.add_measures(row, "voxels", m)
     solid = image > 0 if image.dtype != bool else image
     if not args.no_tessellation:
-        cells = vs.tessellate_sections(solid, every=args.every, spacing=spacing)
-        cmap = vs.saf_ca_map(cells, saf_range=(0.6, 1.0))
-        row["n_cells"] = len(cells.ca)
         from voxsinter.viz import plot
 
-        fig = plot.plot_saf_ca_map(cmap)
-        from voxsinter.core.atomic import atomic_path
-
-        with atomic_path(out / "figures" / "saf_ca_map.png", suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(row), lineterminator="\n")
-    w.writeheader()
-    w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
-    write_text(out / "measures.csv", buf.getvalue())
+        cells = vs.tessellate_sections(solid, every=args.every, spacing=spacing)
+        cmap = vs.saf_ca_map(cells, saf_range=D.SAF_RANGE)
+        row["n_cells"] = len(cells.ca)
+        plot.save_figure(plot.plot_saf_ca_map(cmap), out / "figures" / "saf_ca_map.png")
+    ResultsTable([row]).to_csv(out / "measures.csv")
     print(
         json.dumps(
             {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()},
@@ -130,21 +124,6 @@ def _cmd_view(args) -> int:
     return 0
 
 
-def _cmd_bench(args) -> int:
-    import os
-
-    if os.path.isfile(os.path.join(os.getcwd(), "benchmarks", "__main__.py")):
-        sys.path.insert(0, os.getcwd())  # the suite lives in the clone, not in the package
-    try:
-        from benchmarks.__main__ import main as bench_main
-    except ImportError:
-        raise SystemExit(  # noqa: B904 - a message, not a chained error
-            "voxsinter bench runs from a clone of the repository (benchmarks/ is "
-            "not installed with the package): cd into it and run python -m benchmarks"
-        )
-    return bench_main(["--quick"] if args.quick else [])
-
-
 def _cmd_scene(args) -> int:
     from voxsinter.workflow.scene import load_scene, scene_reference, scene_to_toml
 
@@ -156,6 +135,7 @@ def _cmd_scene(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``voxsinter`` command (one subparser per command)."""
     p = argparse.ArgumentParser(
         prog="voxsinter",
         description=(
@@ -176,9 +156,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     k = sub.add_parser("pack", help="pack a green compact and write it as .npz")
     k.add_argument("-n", "--n", type=int, default=14301)
-    k.add_argument("--cv", type=float, default=0.24)
-    k.add_argument("--overlap", type=float, default=0.005, help="mean overlap to calibrate to")
-    k.add_argument("--box", type=float, default=1.2)
+    k.add_argument("--cv", type=float, default=D.CV)
+    k.add_argument(
+        "--overlap", type=float, default=D.MEAN_OVERLAP, help="mean overlap to calibrate to"
+    )
+    k.add_argument("--box", type=float, default=D.PACKING_BOX)
     k.add_argument("--seed", type=int, default=0)
     k.add_argument("--voids", type=int, default=0, help="agglomeration: number of voids")
     k.add_argument("--void-radius", type=float, default=0.0)
@@ -189,8 +171,13 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("measure", help="stereology and tessellation of any 3-D TIFF stack")
     m.add_argument("image", help="TIFF stack (bool/0-255 solid or integer labels)")
     m.add_argument("--out", default="voxsinter-measure")
-    m.add_argument("--directions", default="13", choices=["3", "13", "iur"])
-    m.add_argument("--every", type=int, default=8, help="voxels between tessellated sections")
+    m.add_argument("--directions", default=str(D.DIRECTIONS), choices=["3", "13", "iur"])
+    m.add_argument(
+        "--every",
+        type=int,
+        default=D.TESSELLATION_EVERY,
+        help="voxels between tessellated sections",
+    )
     m.add_argument("--no-tessellation", action="store_true")
     m.add_argument("--seed", type=int, default=0)
     m.set_defaults(func=_cmd_measure)
@@ -201,10 +188,6 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--color-by", default="radius", choices=["radius", "cluster"])
     v.set_defaults(func=_cmd_view)
 
-    b = sub.add_parser("bench", help="run the benchmark suite (from a clone)")
-    b.add_argument("--quick", action="store_true")
-    b.set_defaults(func=_cmd_bench)
-
     s = sub.add_parser("scene", help="print a scene with every default filled in")
     s.add_argument("scene", nargs="?", default=None)
     s.add_argument("--reference", action="store_true", help="print the table of scene keys")
@@ -212,7 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``voxsinter`` command line; returns the exit code.
+
+    0 on success, 2 for a bad argument or scene (before any work), 1 for a failed write (a
+    full disk: every file already written is complete, rerun with ``--resume``), 130 on Ctrl-C.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

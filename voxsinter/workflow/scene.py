@@ -3,7 +3,9 @@ outputs).
 
 Every key has a default (so an empty file is the built-in default scene); an unknown key, a value of
 the wrong type or an impossible value is a :class:`SceneError` (a ValueError) that names the key
-and what is allowed, raised before any work starts.
+and what is allowed, raised before any work starts. The defaults shared with the functions' keyword
+defaults (packing, LPR, measures) are read from :mod:`voxsinter.core.defaults`, so a scene and a
+function call left at their defaults agree.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numbers
 import sys
 from pathlib import Path
 
+from voxsinter.core import defaults as D
 from voxsinter.core.errors import SceneError
 
 if sys.version_info >= (3, 11):
@@ -182,9 +185,17 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "packing": {
         "compact": (None, _path_or_none, "load this compact instead of packing"),
         "n": (14301, _int(1, 5_000_000), "number of particles to pack"),
-        "cv": (0.24, _float(0, 2), "coefficient of variation of the radii"),
-        "mean_overlap": (0.005, _float(0, 0.5, True, True), "mean overlap to calibrate to"),
-        "box": (1.2, _float(1.0, 10.0), "side of the container (RVE = unit cube in its centre)"),
+        "cv": (D.CV, _float(0, 2), "coefficient of variation of the radii"),
+        "mean_overlap": (
+            D.MEAN_OVERLAP,
+            _float(0, 0.5, True, True),
+            "mean overlap to calibrate to",
+        ),
+        "box": (
+            D.PACKING_BOX,
+            _float(1.0, 10.0),
+            "side of the container (RVE = unit cube in its centre)",
+        ),
     },
     "agglomeration": {
         "n_voids": (0, _int(0), "number of void centres k (0: no agglomeration)"),
@@ -198,25 +209,33 @@ SCHEMA: dict[str, dict[str, tuple]] = {
             "V_V^S at which steps are recorded (after green)",
         ),
         "include_green": (True, _bool, "record the green compact as the first step"),
-        "mu_n": (0.1, _float(0, None, True), "LPR normal viscosity"),
-        "mu_t": (0.01, _float(0, None, True), "LPR tangential viscosity"),
-        "v0": ("size", _choice("size", "constant", "strain"), "LPR free sintering velocity"),
-        "max_steps": (100000, _int(1), "LPR time-step limit"),
+        "mu_n": (D.LPR_MU_N, _float(0, None, True), "LPR normal viscosity"),
+        "mu_t": (D.LPR_MU_T, _float(0, None, True), "LPR tangential viscosity"),
+        "v0": (D.LPR_V0, _choice("size", "constant", "strain"), "LPR free sintering velocity"),
+        "max_steps": (D.LPR_MAX_STEPS, _int(1), "LPR time-step limit"),
         "solver": (
-            "auto",
+            D.LPR_SOLVER,
             _choice("auto", "direct", "pardiso", "superlu", "cg", "amg"),
             "LPR linear solver",
         ),
-        "max_move": (0.01, _float(0, 0.5, True), "LPR: largest move per step, fraction of radius"),
+        "max_move": (
+            D.LPR_MAX_MOVE,
+            _float(0, 0.5, True),
+            "LPR: largest move per step, fraction of radius",
+        ),
     },
     "measures": {
-        "spheres": (["exact"], _sphere_methods, "sphere-geometry methods"),
-        "n_points": (1_000_000, _int(1000, 10**10), "points for mc/qmc sphere measures"),
-        "voxels": (256, _int(0, 4096), "voxels per RVE side for image measures (0: none)"),
-        "directions": (13, _directions, "test-line directions of the image measures"),
+        "spheres": ([D.SPHERE_METHOD], _sphere_methods, "sphere-geometry methods"),
+        "n_points": (D.N_POINTS, _int(1000, 10**10), "points for mc/qmc sphere measures"),
+        "voxels": (D.VOXELS, _int(0, 4096), "voxels per RVE side for image measures (0: none)"),
+        "directions": (D.DIRECTIONS, _directions, "test-line directions of the image measures"),
         "grain_boundaries": (True, _bool, "label image and S_V^SS from voxels"),
         "tessellation": (True, _bool, "SKIZ tessellation of sections and SAF-CA maps"),
-        "tessellation_every": (8, _int(1), "voxel spacing between tessellated sections"),
+        "tessellation_every": (
+            D.TESSELLATION_EVERY,
+            _int(1),
+            "voxel spacing between tessellated sections",
+        ),
         "tessellation_axes": ([0, 1, 2], _axes, "axes normal to the tessellated sections"),
         "tessellation_min_vv": (0.7, _float(0, 1), "tessellate only steps at or above this V_V"),
     },
@@ -238,7 +257,7 @@ def _defaults() -> dict:
 DEFAULT_SCENE = _defaults()
 
 
-def load_scene(scene=None) -> dict:
+def load_scene(scene: str | Path | dict | None = None) -> dict:
     """Read and validate a scene: a TOML path, a TOML string, a dict, or None (the default scene).
 
     Returns a complete scene dict (every key present).

@@ -1,0 +1,66 @@
+"""The outputs a study writes once every step is measured: the Sbar_SS vs V_V^S figure, the size
+distribution, the peak path of the SAF-CA maps, and the 3-D views."""
+
+from __future__ import annotations
+
+from voxsinter.core.compact import Compact
+from voxsinter.measure.image.tessellation import peak_path
+from voxsinter.viz import plot
+from voxsinter.workflow.measure_step import MapSeries
+from voxsinter.workflow.results_folder import ResultsFolder
+
+__all__ = ["curve_sources", "write_final_outputs"]
+
+
+def curve_sources(scene: dict) -> list[str]:
+    """Column prefixes drawn in sss_vs_vv.png: every sphere method, and the voxels when they see
+    grain boundaries.
+
+    Examples
+    --------
+    >>> from voxsinter.workflow.scene import load_scene
+    >>> curve_sources(load_scene({"measures": {"spheres": ["exact", "mc"]}}))
+    ['spheres_exact', 'spheres_mc', 'voxels']
+    """
+    ms = scene["measures"]
+    sources = [f"spheres_{m}" for m in ms["spheres"]]
+    if ms["voxels"] and ms["grain_boundaries"]:
+        sources.append("voxels")
+    return sources
+
+
+def write_final_outputs(folder: ResultsFolder, green: Compact, maps: MapSeries) -> None:
+    """figures/sss_vs_vv.png, size_distribution.png and peak_path.png (two maps or more), and
+    views/ (``outputs.figures``, ``outputs.views``); the peak path's moves and the views'
+    backend go to the manifest."""
+    scene, timer = folder.scene, folder.timer
+    outs = scene["outputs"]
+    figures = folder.out / "figures"
+    if outs["figures"]:
+        with timer("figures"):
+            fig = plot.plot_densification(
+                folder.table,
+                measure=curve_sources(scene),
+                title=f"{scene['scene']['name']}: grain-boundary fraction vs density",
+            )
+            plot.save_figure(fig, figures / "sss_vs_vv.png")
+            plot.save_figure(
+                plot.plot_size_distribution(green.radii), figures / "size_distribution.png"
+            )
+            if len(maps) >= 2:
+                path = peak_path(maps.maps, vv=maps.vv)
+                folder.manifest["peak_path"] = [str(m) for m in getattr(path, "moves", [])]
+                plot.save_figure(plot.plot_peak_path(path, maps.maps), figures / "peak_path.png")
+    if outs["views"]:
+        from voxsinter.viz import view
+
+        with timer("views"):
+            last = folder.compacts / f"step_{folder.table.rows[-1]['step']:02d}.npz"
+            final = Compact.load(last) if last.exists() else green
+            notes = view.write_views(
+                green,
+                final,
+                folder.out / "views",
+                voxels=min(scene["measures"]["voxels"] or 96, 128),
+            )
+        folder.manifest["views"] = notes
