@@ -1,14 +1,11 @@
-"""Tests of voxsinter.core.compact: the Compact type, save/load, crop, validation, agglomerate."""
+"""Tests of voxsinter.core.compact: the Compact type, save/load, crop, validation."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 
-import voxsinter as vs
-from voxsinter.core.compact import FORMAT_VERSION, Compact, agglomerate
+from voxsinter.core.compact import FORMAT_VERSION, Compact
 
 
 def random_compact(n=200, seed=0, box=1.2):
@@ -87,14 +84,11 @@ def test_validation(centers, radii, kwargs, name):
 def test_validation_types():
     with pytest.raises(TypeError, match="radii"):
         Compact([[0.5, 0.5, 0.5]], ["a"])
-    with pytest.raises(TypeError, match="compact"):
-        agglomerate("x", n_voids=3)
 
 
 def test_empty_compact():
     c = Compact(np.zeros((0, 3)), [])
     assert c.n == 0 and "n=0" in repr(c)
-    assert agglomerate(c, n_voids=5, rng=0).n == 0
 
 
 # ----------------------------------------------------------------------------------------------
@@ -228,73 +222,3 @@ def test_crop_keeps_sphere_poking_in_through_a_face_only():
     assert c.meets(w).tolist() == [False, False]
     c = Compact([[1.1, 1.1, 1.1], [1.1, 0.5, 0.5]], [0.18, 0.11], box=box)
     assert c.meets(w).tolist() == [True, True]
-
-
-# ----------------------------------------------------------------------------------------------
-# agglomerate
-
-
-def brute_agglomerate(centers, radii, points, void_radius):
-    """Indices kept: particles meeting no void ball (all pairs, no tree)."""
-    d = np.linalg.norm(centers[:, None, :] - points[None, :, :], axis=2)
-    hit = np.any(d < radii[:, None] + void_radius, axis=1)
-    return ~hit
-
-
-@pytest.mark.parametrize("n_voids, void_radius", [(25, 0.0), (10, 0.08), (1, 0.3), (0, 0.1)])
-def test_agglomerate_against_brute_force(n_voids, void_radius):
-    c = random_compact(800, seed=4)
-    a = agglomerate(c, n_voids=n_voids, void_radius=void_radius, rng=7)
-    info = a.info["agglomeration"]
-    points = np.array(info["void_centers"], dtype=float).reshape(-1, 3)
-    assert points.shape == (n_voids, 3)
-    assert np.all(points >= c.box[0]) and np.all(points <= c.box[1])
-    keep = brute_agglomerate(np.asarray(c.centers), np.asarray(c.radii), points, void_radius)
-    np.testing.assert_array_equal(a.centers, c.centers[keep])
-    np.testing.assert_array_equal(a.radii, c.radii[keep])
-    assert info["removed"] == int((~keep).sum()) == c.n - a.n
-    assert info["n_voids"] == n_voids and info["void_radius"] == void_radius
-    np.testing.assert_array_equal(a.box, c.box)
-    np.testing.assert_array_equal(a.rve, c.rve)
-    if n_voids:
-        assert a.n < c.n
-    assert a.info["seed"] == 4  # the old info is kept
-
-
-def test_agglomerate_points_are_uniform_in_the_box():
-    c = Compact([[0.6, 0.6, 0.6]], [0.01], box=((0, 0, 0), (2.0, 1.0, 4.0)))
-    pts = np.array(agglomerate(c, n_voids=20_000, rng=1).info["agglomeration"]["void_centers"])
-    # mean of U(lo, hi) within 4 SE: SE = L / sqrt(12 n)
-    for a, L in enumerate((2.0, 1.0, 4.0)):
-        assert abs(pts[:, a].mean() - L / 2) < 4 * L / np.sqrt(12 * len(pts))
-
-
-def test_agglomerate_deterministic_and_saved(tmp_path):
-    c = random_compact(300, seed=5)
-    a = agglomerate(c, n_voids=8, void_radius=0.05, rng=3)
-    b = agglomerate(c, n_voids=8, void_radius=0.05, rng=3)
-    d = agglomerate(c, n_voids=8, void_radius=0.05, rng=4)
-    assert a == b and a != d
-    back = Compact.load(a.save(tmp_path / "a"))
-    assert back.info["agglomeration"] == json.loads(json.dumps(a.info["agglomeration"]))
-
-
-def test_agglomerate_lowers_green_density():
-    c = vs.pack(1500, cv=0.24, mean_overlap=0.01, rng=8)
-    a = agglomerate(c, n_voids=15, void_radius=0.06, rng=2)
-    before, after = vs.packing_stats(c), vs.packing_stats(a)
-    assert a.n < c.n
-    assert after.density < before.density - 3 * (before.density_err + after.density_err)
-
-
-@pytest.mark.parametrize(
-    "kwargs, name",
-    [
-        (dict(n_voids=-1), "n_voids"),
-        (dict(n_voids=3, void_radius=-0.1), "void_radius"),
-        (dict(n_voids=3, void_radius=float("nan")), "void_radius"),
-    ],
-)
-def test_agglomerate_bad_input(kwargs, name):
-    with pytest.raises(ValueError, match=name):
-        agglomerate(random_compact(10), **kwargs)

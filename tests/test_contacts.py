@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from voxsinter.core.contacts import find_contacts
+from voxsinter.core.contacts import close_pairs, find_contacts
 from voxsinter.core.geometry import pair_geometry
 
 
@@ -113,3 +113,32 @@ def test_bad_input():
         find_contacts(np.zeros((2, 3)), [1.0, 1.0], skin=-1.0)
     with pytest.raises(ValueError, match="centers"):
         find_contacts([[0, 0, np.nan], [0, 0, 0]], [1.0, 1.0])
+    with pytest.raises(ValueError, match="cutoff"):
+        close_pairs(np.zeros((2, 3)), -1.0)
+
+
+def test_close_pairs_against_brute_force_and_repeatable():
+    rng = np.random.default_rng(8)
+    x = rng.random((300, 3))
+    pairs = close_pairs(x, 0.1)
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    want = {(a, b) for a, b in itertools.combinations(range(300), 2) if d[a, b] <= 0.1}
+    assert pairs.dtype == np.int64 and np.all(pairs[:, 0] < pairs[:, 1])
+    assert {tuple(p) for p in pairs.tolist()} == want and len(pairs) == len(want)
+    np.testing.assert_array_equal(close_pairs(x, 0.1), pairs)  # the same order every time
+    assert close_pairs(x[:1], 0.1).shape == (0, 2) and close_pairs(x, 0.0).shape == (0, 2)
+
+
+def test_touching_subset_equals_a_fresh_search():
+    rng = np.random.default_rng(9)
+    x, r = rng.random((400, 3)), rng.uniform(0.02, 0.05, 400)
+    grow = 1.3
+    padded = find_contacts(x, r, skin=2 * (grow - 1) * r.max())
+    for s in (1.0, 1.15, grow):
+        sub, fresh = padded.touching(r * s), find_contacts(x, r * s)
+        assert sub.skin == 0.0 and sub.n == fresh.n
+        for name in ("i", "j", "dist", "normal"):
+            np.testing.assert_array_equal(getattr(sub, name), getattr(fresh, name))
+        np.testing.assert_array_equal(sub.geometry.cap_volume_i, fresh.geometry.cap_volume_i)
+    with pytest.raises(ValueError, match="radii"):
+        padded.touching(r[:-1])

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import importlib.util
 
 import numpy as np
 import pytest
@@ -18,16 +17,6 @@ from scipy.optimize import brentq
 import voxsinter as vs
 from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
 from voxsinter.sintering.curve import MEASURE_FIELDS, DensificationCurve, densification_curve
-
-HAVE_EXACT = importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None
-HAVE_PACK = importlib.util.find_spec("voxsinter.packing.deposition") is not None
-HAVE_VOXELS = all(
-    importlib.util.find_spec(m) is not None
-    for m in ("voxsinter.measure.image.render", "voxsinter.measure.image.stereology")
-)
-needs_exact = pytest.mark.skipif(
-    not HAVE_EXACT, reason="voxsinter.measure.spheres.exact not available"
-)
 
 R0 = 0.45
 # the whole closed-form range: from apart spheres up to R = 1/sqrt(2) (just below it)
@@ -38,7 +27,6 @@ def sc_radius_for(vv):
     return brentq(lambda r: simple_cubic_measures(r).vv - vv, 0.01, SC_MAX_RADIUS, xtol=1e-15)
 
 
-@needs_exact
 def test_simple_cubic_curve_exact_against_closed_forms():
     curve = densification_curve(simple_cubic(R0), vv=SC_VV, sphere_method="exact")
     assert len(curve) == len(SC_VV)
@@ -103,6 +91,25 @@ def test_columns_and_csv_round_trip(tmp_path):
             else:
                 assert back[key] == str(value)
     assert [p.name for p in tmp_path.iterdir()] == ["curve.csv"]  # no temporary left over
+    # the curve is a ResultsTable: read back, it writes the same bytes
+    from voxsinter.core.results import ResultsTable
+
+    back = ResultsTable.read_csv(path)
+    assert back.columns == curve.columns
+    assert back.to_text() == path.read_text()
+
+
+def test_curve_rows_are_those_of_one_sinter_call():
+    """densification_curve sinters through sintering.run.sinter (all targets in one solve), so
+    its states are those of sinter_isotropic with every target at once."""
+    targets = [0.6, 0.7, 0.8]
+    curve = densification_curve(simple_cubic(R0), vv=targets)
+    direct = vs.sinter_isotropic(simple_cubic(R0), vv=targets)
+    for row, c, d in zip(curve.rows, curve.compacts, direct):
+        assert row["scale"] == d.info["sintering"]["scale"]
+        assert row["solver_vv"] == d.info["sintering"]["vv"]
+        assert row["solver_method"] == "exact"
+        np.testing.assert_array_equal(c.radii, d.radii)
 
 
 def test_default_targets_green_to_097():
@@ -123,15 +130,15 @@ def test_mass_conserving_curve_columns():
         box=1.0,
         rve=((0.2, 0.3, 0.3), (0.8, 0.7, 0.7)),
     )
-    curve = densification_curve(c, shrinkage=[0.0, 0.05, 0.1], method="mass_conserving")
+    curve = densification_curve(c, shrinkage=[0.0, 0.05, 0.1], model="mass_conserving")
     assert "shrinkage" in curve.columns and "scale" not in curve.columns
+    assert curve.model == "mass_conserving"
     np.testing.assert_array_equal(curve.column("shrinkage"), [0.0, 0.05, 0.1])
     vv = curve.column("spheres_vv")
     # both spheres inside the shrinking window: V_V = V_V(0) / (1 - e)^3
     np.testing.assert_allclose(vv, vv[0] / (1 - np.array([0.0, 0.05, 0.1])) ** 3, rtol=1e-6)
 
 
-@pytest.mark.skipif(not HAVE_VOXELS, reason="voxel rendering / stereology not available")
 def test_voxel_measures_follow_sphere_measures():
     curve = densification_curve(
         simple_cubic(R0), scale=[1.0, 1.3], measures=("spheres", "voxels"), voxel_shape=96
@@ -163,6 +170,10 @@ def test_bad_arguments():
         densification_curve("compact", scale=[1.0])
     with pytest.raises(ValueError, match="n_points"):
         densification_curve(c, scale=[1.0], n_points=10)
+    with pytest.raises(ValueError, match="model"):
+        densification_curve(c, scale=[1.0], model="lpr")
+    with pytest.raises(TypeError, match="method"):
+        densification_curve(c, scale=[1.0], method="radius_growth")  # the old keyword
 
 
 # ---- random compacts ---------------------------------------------------------------------------
@@ -174,7 +185,6 @@ def random_compact(n=400, seed=0):
     return vs.Compact(centers, radii)
 
 
-@needs_exact
 def test_sss_rises_monotonically_on_random_compact():
     c = random_compact()
     green = vs.sinter_isotropic(c, scale=[1.0])[0].info["sintering"]["vv"]
@@ -199,11 +209,7 @@ def overlap_paths():
     return out
 
 
-needs_pack = pytest.mark.skipif(not (HAVE_PACK and HAVE_EXACT), reason="pack or exact missing")
-
-
 @pytest.mark.slow
-@needs_pack
 def test_more_overlap_shifts_start_along_the_path():
     """MODEL.md: more permitted overlap raises the green density and starts Sbar_SS above zero
     (higher), moving the start along the Sbar_SS vs V_V^S path."""
@@ -219,7 +225,6 @@ def test_more_overlap_shifts_start_along_the_path():
 
 
 @pytest.mark.slow
-@needs_pack
 @pytest.mark.xfail(
     strict=True,
     reason="measured: with exact sphere measures the 5%-overlap path lies ~0.02 in Sbar_SS from "

@@ -1,4 +1,5 @@
-"""Tests of exact sphere geometry (measure.spheres.exact) against closed forms, an independent quadrature oracle and MC.
+"""Tests of exact sphere geometry (measure.spheres.exact) against closed forms, an independent
+quadrature oracle and MC.
 
 The oracle (``_oracle_*`` below) shares no code with the kernels: it builds each particle's
 cutting planes from the radical-plane formula itself and integrates with scipy's adaptive

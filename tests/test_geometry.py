@@ -19,6 +19,7 @@ from voxsinter.core.geometry import (
     cap_area,
     cap_volume,
     lens_volume,
+    own_volumes,
     pair_geometry,
     sphere_volume,
 )
@@ -344,3 +345,46 @@ def test_properties(ri, rj, k):
         assert a2 + f(g.d_ji) ** 2 == pytest.approx(rj * rj, rel=1e-8, abs=1e-10 * rj * rj)
     # regimes are exclusive
     assert not (bool(g.overlapping) and bool(g.contained))
+
+
+# ---- own volumes ------------------------------------------------------------------------------
+def test_own_volumes_two_spheres():
+    r, d = 0.3, 0.5
+    v = own_volumes([r, r], [0], [1], [d])
+    h = r - d / 2
+    expect = 4 / 3 * math.pi * r**3 - math.pi * h * h * (3 * r - h) / 3
+    np.testing.assert_allclose(v, expect, rtol=1e-14)
+
+
+def test_own_volumes_partition_the_union_of_two_unequal_balls():
+    # no three balls: ball_i + ball_j - lens = own_i + own_j exactly
+    ri, rj, d = 0.4, 0.25, 0.5
+    v = own_volumes([ri, rj], [0], [1], [d])
+    union = 4 / 3 * PI * (ri**3 + rj**3) - f(lens_volume(ri, rj, d))
+    assert v.sum() == pytest.approx(union, rel=1e-14)
+    assert v[0] < 4 / 3 * PI * ri**3 and v[1] < 4 / 3 * PI * rj**3
+
+
+def test_own_volumes_apart_contained_and_given_geometry():
+    radii = np.array([1.0, 0.2, 1.0, 0.5])
+    # 0-1: 1 inside 0; 0-2: apart (a skin pair); 2-3: overlapping
+    i, j, d = np.array([0, 0, 2]), np.array([1, 2, 3]), np.array([0.3, 2.5, 1.2])
+    v = own_volumes(radii, i, j, d)
+    g = pair_geometry(radii[i], radii[j], d)
+    # the inner ball is one whole cap: it owns nothing (to rounding)
+    assert abs(v[1]) <= 1e-14 * f(sphere_volume(0.2))
+    assert v[0] == 4 / 3 * PI  # nothing cut: the apart pair and the inner ball take nothing
+    assert v[2] == pytest.approx(4 / 3 * PI - f(g.cap_volume_i[2]), rel=1e-15)
+    np.testing.assert_array_equal(own_volumes(radii, i, j, d, geometry=g), v)
+    np.testing.assert_array_equal(own_volumes(radii, [], [], []), 4 / 3 * PI * radii**3)
+
+
+def test_own_volumes_bad_input():
+    with pytest.raises(ValueError, match="radii"):
+        own_volumes(np.ones((2, 2)), [0], [1], [0.5])
+    with pytest.raises(ValueError, match="i and j"):
+        own_volumes([1.0, 1.0], [0, 1], [1], [0.5])
+    with pytest.raises(ValueError, match="i and j"):
+        own_volumes([1.0, 1.0], [0], [2], [0.5])
+    with pytest.raises(ValueError, match="radii"):
+        own_volumes([1.0, -1.0], [0], [1], [0.5])

@@ -6,7 +6,6 @@ from slow NumPy oracles written here independently of the fast code.
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import math
 
@@ -16,19 +15,17 @@ from scipy.optimize import brentq
 
 import voxsinter as vs
 import voxsinter.sintering.isotropic as iso
+from voxsinter.core.geometry import own_volumes
 from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
-from voxsinter.sintering.isotropic import (
-    TripleOverlapWarning,
-    _Lattice,
-    own_volumes,
-    sinter_isotropic,
-    triple_overlaps,
-)
+from voxsinter.measure.spheres.lattice import CoveringLattice
+from voxsinter.sintering.isotropic import TripleOverlapWarning, sinter_isotropic, triple_overlaps
 
-HAVE_EXACT = importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None
-needs_exact = pytest.mark.skipif(
-    not HAVE_EXACT, reason="voxsinter.measure.spheres.exact not available"
-)
+
+def pairwise_own(c):
+    """Own volumes of a compact's particles by the pairwise formula (ball minus caps)."""
+    cc = vs.find_contacts(c.centers, c.radii)
+    return own_volumes(c.radii, cc.i, cc.j, cc.dist)
+
 
 R0 = 0.45  # simple cubic start: spheres apart (green V_V = 4/3 pi R0^3 = 0.3817)
 
@@ -42,9 +39,9 @@ SC_TARGETS = [0.45, 0.6, 0.7, 0.8, 0.9, simple_cubic_measures(SC_MAX_RADIUS).vv 
 
 
 # ---- radius growth --------------------------------------------------------------------------
-@pytest.mark.parametrize("vv_method", [pytest.param("exact", marks=needs_exact), "lattice"])
-def test_simple_cubic_targets_reached(vv_method):
-    out = sinter_isotropic(simple_cubic(R0), vv=SC_TARGETS, vv_method=vv_method)
+@pytest.mark.parametrize("sphere_method", ["exact", "lattice"])
+def test_simple_cubic_targets_reached(sphere_method):
+    out = sinter_isotropic(simple_cubic(R0), vv=SC_TARGETS, sphere_method=sphere_method)
     assert len(out) == len(SC_TARGETS)
     for c, t in zip(out, SC_TARGETS):
         rec = c.info["sintering"]
@@ -55,7 +52,8 @@ def test_simple_cubic_targets_reached(vv_method):
         np.testing.assert_allclose(c.radii, R0 * rec["scale"], rtol=1e-14)
         np.testing.assert_array_equal(c.centers, simple_cubic(R0).centers)
         true_vv = simple_cubic_measures(float(c.radii[0])).vv
-        if vv_method == "exact":
+        assert rec["model"] == "isotropic" and "method" not in rec
+        if sphere_method == "exact":
             assert abs(true_vv - t) <= 1e-4
             assert abs(c.radii[0] - sc_radius_for(t)) < 1e-4
         else:
@@ -68,7 +66,7 @@ def test_simple_cubic_targets_reached(vv_method):
 
 def test_order_is_kept():
     targets = [0.9, 0.5, 0.7]
-    out = sinter_isotropic(simple_cubic(R0), vv=targets, vv_method="lattice")
+    out = sinter_isotropic(simple_cubic(R0), vv=targets, sphere_method="lattice")
     assert [c.info["sintering"]["target_vv"] for c in out] == targets
     scales = [c.info["sintering"]["scale"] for c in out]
     assert scales[1] < scales[2] < scales[0]
@@ -107,7 +105,7 @@ def test_out_of_range_targets():
     with pytest.raises(ValueError, match="already denser"):
         sinter_isotropic(c, vv=green - 1e-3)
     with pytest.raises(ValueError, match="already denser"):
-        sinter_isotropic(c, vv=green - 1e-3, method="mass_conserving")
+        sinter_isotropic(c, vv=green - 1e-3, model="mass_conserving")
 
 
 def test_bad_arguments():
@@ -119,13 +117,21 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match=r"scale\[0\]"):
         sinter_isotropic(c, scale=[0.9])
     with pytest.raises(ValueError, match="scale applies"):
-        sinter_isotropic(c, scale=[1.1], method="mass_conserving")
+        sinter_isotropic(c, scale=[1.1], model="mass_conserving")
     with pytest.raises(ValueError, match="shrinkage applies"):
         sinter_isotropic(c, shrinkage=[0.1])
-    with pytest.raises(ValueError, match="method"):
-        sinter_isotropic(c, scale=[1.1], method="creep")
-    with pytest.raises(ValueError, match="vv_method"):
-        sinter_isotropic(c, scale=[1.1], vv_method="guess")
+    with pytest.raises(ValueError, match="model"):
+        sinter_isotropic(c, scale=[1.1], model="creep")
+    with pytest.raises(ValueError, match="model"):
+        sinter_isotropic(c, scale=[1.1], model="radius_growth")  # the old name is gone
+    with pytest.raises(ValueError, match="sphere_method"):
+        sinter_isotropic(c, scale=[1.1], sphere_method="guess")
+    with pytest.raises(ValueError, match="sphere_method"):
+        sinter_isotropic(c, scale=[1.1], sphere_method="auto")
+    with pytest.raises(ValueError, match="triple"):
+        sinter_isotropic(c, shrinkage=[0.1], model="mass_conserving", triple="auto")
+    with pytest.raises(TypeError, match="method"):
+        sinter_isotropic(c, scale=[1.1], method="radius_growth")
     with pytest.raises(ValueError, match="tol"):
         sinter_isotropic(c, vv=[0.5], tol=0.0)
     with pytest.raises(TypeError, match="compact"):
@@ -140,7 +146,7 @@ def test_lattice_ratio_against_brute_force():
     centers = rng.random((300, 3)) * 1.2
     rho = rng.lognormal(np.log(0.05), 0.4, 300)
     window = np.array([[0.1] * 3, [1.1] * 3])
-    lat = _Lattice(centers, window, m=10)
+    lat = CoveringLattice(centers, window, m=10)
     for cap in (1.0, 1.7, 4.0):
         fast = lat.ratio(rho, cap)
         d = np.linalg.norm(lat.points[:, None, :] - centers[None, :, :], axis=2)
@@ -171,10 +177,10 @@ TWO = vs.Compact(
 )
 
 
-@pytest.mark.parametrize("triple", [pytest.param("exact", marks=needs_exact), "warn"])
+@pytest.mark.parametrize("triple", ["exact", "warn"])
 def test_two_spheres_shrinkage_closed_form(triple):
     es = [0.0, 0.03, 0.1, 0.2]
-    out = sinter_isotropic(TWO, shrinkage=es, method="mass_conserving", triple=triple)
+    out = sinter_isotropic(TWO, shrinkage=es, model="mass_conserving", triple=triple)
     for c, e in zip(out, es):
         r, _ = two_sphere_radius(0.11, 0.2, e)
         np.testing.assert_allclose(c.radii, r, rtol=1e-10)
@@ -184,10 +190,11 @@ def test_two_spheres_shrinkage_closed_form(triple):
         np.testing.assert_allclose(c.rve, 0.5 + (TWO.rve - 0.5) * (1 - e))
         assert c.info["sintering"]["shrinkage"] == e
         assert c.info["sintering"]["triple_overlaps"] == 0
+        assert c.info["sintering"]["model"] == "mass_conserving"
 
 
-@pytest.mark.parametrize("vv_method", [pytest.param("exact", marks=needs_exact), "lattice"])
-def test_two_spheres_vv_targets_give_closed_form_shrinkage(vv_method, monkeypatch):
+@pytest.mark.parametrize("sphere_method", ["exact", "lattice"])
+def test_two_spheres_vv_targets_give_closed_form_shrinkage(sphere_method, monkeypatch):
     # a 2^16-point lattice keeps this test quick; its error bound below uses that N
     m = 16
     monkeypatch.setattr("voxsinter.sintering.isotropic._LATTICE_M", m)
@@ -196,11 +203,11 @@ def test_two_spheres_vv_targets_give_closed_form_shrinkage(vv_method, monkeypatc
     w0 = 0.6 * 0.4 * 0.4
     green = 2 * v0 / w0
     targets = [green * 1.2, green * 1.5]
-    out = sinter_isotropic(TWO, vv=targets, method="mass_conserving", vv_method=vv_method)
+    out = sinter_isotropic(TWO, vv=targets, model="mass_conserving", sphere_method=sphere_method)
     for c, t in zip(out, targets):
         e = 1 - (2 * v0 / (w0 * t)) ** (1 / 3)
         # |dV/de| = 3 V / (1 - e): a V_V error delta moves e by delta (1 - e) / (3 V)
-        vv_err = 1e-4 if vv_method == "exact" else 1e-4 + 4 * math.sqrt(t * (1 - t) / 2**m)
+        vv_err = 1e-4 if sphere_method == "exact" else 1e-4 + 4 * math.sqrt(t * (1 - t) / 2**m)
         e_tol = vv_err * (1 - e) / (3 * t)
         assert abs(c.info["sintering"]["shrinkage"] - e) <= e_tol
 
@@ -232,36 +239,31 @@ def cubic_lattice(k=4, a=0.25, r=0.13, jitter=0.0, seed=0):
     return vs.Compact(centers, radii, box=side, rve=((0.1,) * 3, (side - 0.1,) * 3))
 
 
-@pytest.mark.parametrize("triple", [pytest.param("exact", marks=needs_exact), "raise"])
+@pytest.mark.parametrize("triple", ["exact", "raise"])
 def test_pairwise_lattice_conserves_mass(triple):
     c0 = cubic_lattice(jitter=0.05)
     v_start = union_volume_pairwise(c0.centers, c0.radii)
-    out = sinter_isotropic(
-        c0, shrinkage=[0.02, 0.05, 0.08], method="mass_conserving", triple=triple
-    )
+    out = sinter_isotropic(c0, shrinkage=[0.02, 0.05, 0.08], model="mass_conserving", triple=triple)
     for c in out:
         assert not triple_overlaps(c.centers, c.radii).any()  # still a pairwise case
         v = union_volume_pairwise(c.centers, c.radii)
         assert abs(v / v_start - 1) < 1e-6
         assert np.all(c.radii > c0.radii)  # radii grow to keep their own volume
         # own volumes are individually conserved
-        np.testing.assert_allclose(
-            own_volumes(c.centers, c.radii), own_volumes(c0.centers, c0.radii), rtol=1e-9
-        )
+        np.testing.assert_allclose(pairwise_own(c), pairwise_own(c0), rtol=1e-9)
 
 
 def test_triple_overlap_warns_or_raises():
     # a tight cubic lattice whose perpendicular caps meet (R / a > 1/sqrt(2)) after 2% shrinkage
     c0 = cubic_lattice(r=0.17)
     with pytest.warns(TripleOverlapWarning, match="share a point"):
-        (c,) = sinter_isotropic(c0, shrinkage=[0.02], method="mass_conserving", triple="warn")
+        (c,) = sinter_isotropic(c0, shrinkage=[0.02], model="mass_conserving", triple="warn")
     assert c.info["sintering"]["triple_overlaps"] > 0
     assert c.info["sintering"]["exact_volume"] is False
     with pytest.raises(ValueError, match="share a point"):
-        sinter_isotropic(c0, shrinkage=[0.02], method="mass_conserving", triple="raise")
+        sinter_isotropic(c0, shrinkage=[0.02], model="mass_conserving", triple="raise")
 
 
-@needs_exact
 def test_triple_exact_conserves_mass_beyond_pairwise():
     from voxsinter.measure.spheres.exact import exact_parts
 
@@ -272,17 +274,9 @@ def test_triple_exact_conserves_mass_beyond_pairwise():
         hi = np.max(c.centers + c.radii[:, None], axis=0) + 0.1
         return exact_parts(vs.Compact(c.centers, c.radii, box=(lo, hi), rve=(lo, hi)))[0].sum()
 
-    (c,) = sinter_isotropic(c0, shrinkage=[0.1], method="mass_conserving", triple="exact")
+    (c,) = sinter_isotropic(c0, shrinkage=[0.1], model="mass_conserving", triple="exact")
     assert c.info["sintering"]["triple_overlaps"] > 0
     assert abs(total(c) / total(c0) - 1) < 1e-9
-
-
-def test_own_volumes_two_spheres():
-    r, d = 0.3, 0.5
-    v = own_volumes([[0, 0, 0], [d, 0, 0]], [r, r])
-    h = r - d / 2
-    expect = 4 / 3 * math.pi * r**3 - math.pi * h * h * (3 * r - h) / 3
-    np.testing.assert_allclose(v, expect, rtol=1e-14)
 
 
 def brute_three_share_a_point(c, r, n=28):
@@ -318,7 +312,7 @@ def test_triple_overlaps_against_grid_oracle():
 
 @pytest.mark.slow
 def test_qmc_source_reaches_target():
-    (c,) = sinter_isotropic(simple_cubic(R0), vv=[0.7], vv_method="qmc")
+    (c,) = sinter_isotropic(simple_cubic(R0), vv=[0.7], sphere_method="qmc")
     rec = c.info["sintering"]
     assert rec["vv_method"] == "qmc"
     assert abs(rec["vv"] - 0.7) <= 1e-4
@@ -328,7 +322,6 @@ def test_qmc_source_reaches_target():
     )
 
 
-@needs_exact
 def test_solution_invariant_under_permutation_and_translation():
     rng = np.random.default_rng(5)
     centers = 0.1 + rng.random((80, 3))

@@ -7,6 +7,7 @@ function (explicit B matrix, no closed-form blocks).
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -14,9 +15,11 @@ import pytest
 
 import voxsinter as vs
 from voxsinter.core.contacts import find_contacts
+from voxsinter.core.errors import LPRSolveError
+from voxsinter.core.geometry import own_volumes
 from voxsinter.sintering import _lpr_assembly as A
 from voxsinter.sintering import lpr as L
-from voxsinter.sintering._lpr_assembly import LPRSolveError, assemble, relative_velocity
+from voxsinter.sintering._lpr_assembly import assemble, relative_velocity
 
 CENTER = np.array([0.6, 0.6, 0.6])  # RVE centre of the default box
 HAVE_PARDISO = A.pardiso_available()
@@ -458,7 +461,7 @@ def _cube(k=4, h=0.28, radius=0.56, rng=0):
 
 def test_run_steps_resume_and_state_fields():
     c = vs.Compact(*lattice(k=4, radius=0.55))
-    run = vs.sinter_lpr(c, max_steps=3, until_vv=1.0, measure="qmc", n_points=4096, rng=0)
+    run = vs.sinter_lpr(c, max_steps=3, until_vv=1.0, sphere_method="qmc", n_points=4096, rng=0)
     assert run.status == "max_steps" and [s.step for s in run.states] == [0, 1, 2, 3]
     s1 = run.states[1]
     # adaptive dt: the fastest particle moves exactly max_move of its radius
@@ -466,20 +469,25 @@ def test_run_steps_resume_and_state_fields():
     assert moved.max() == pytest.approx(0.01, rel=1e-9)
     assert s1.time == pytest.approx(s1.dt) and s1.solve.residual <= 1e-10
     assert s1.shrinkage > 0 and run.last is run.states[-1]
+    assert math.isnan(s1.scale) and run.sphere_method == "qmc"
     run.resume(max_steps=5)
     assert run.last.step == 5 and len(run.states) == 6
     # the same run stepped in one go reaches the same positions (resume is seamless)
-    one = vs.sinter_lpr(c, max_steps=5, until_vv=1.0, measure="qmc", n_points=4096, rng=0)
+    one = vs.sinter_lpr(c, max_steps=5, until_vv=1.0, sphere_method="qmc", n_points=4096, rng=0)
     np.testing.assert_allclose(one.last.compact.centers, run.last.compact.centers, atol=1e-12)
     # lazy iteration yields the states as they are made
-    lazy = vs.sinter_lpr(c, max_steps=2, until_vv=1.0, lazy=True, measure="qmc", n_points=2048)
+    lazy = vs.sinter_lpr(
+        c, max_steps=2, until_vv=1.0, lazy=True, sphere_method="qmc", n_points=2048
+    )
     assert lazy.status == "running" and [s.step for s in lazy] == [0, 1, 2]
 
 
 def test_strain_run_is_isotropic_contraction():
     """With v0 = rate * CDIST each step is a uniform contraction about the fixed particle."""
     c = vs.Compact(*lattice(k=4, radius=0.55))
-    run = vs.sinter_lpr(c, v0="strain", max_steps=4, until_vv=1.0, measure="qmc", n_points=2048)
+    run = vs.sinter_lpr(
+        c, v0="strain", max_steps=4, until_vv=1.0, sphere_method="qmc", n_points=2048
+    )
     f = run.states[1].compact.centers
     x0 = c.centers
     fix = np.argmin(np.sum((x0 - CENTER) ** 2, axis=1))
@@ -494,13 +502,13 @@ def test_strain_run_is_isotropic_contraction():
 def test_conserve_volume_keeps_own_volumes():
     c = vs.Compact(*lattice(k=3, radius=0.55))
     cc = find_contacts(c.centers, c.radii)
-    v_start = L.own_volumes(c.radii, cc.i, cc.j, cc.dist)
+    v_start = own_volumes(c.radii, cc.i, cc.j, cc.dist)
     run = vs.sinter_lpr(
-        c, conserve_volume=True, max_steps=3, until_vv=1.0, measure="qmc", n_points=2048
+        c, conserve_volume=True, max_steps=3, until_vv=1.0, sphere_method="qmc", n_points=2048
     )
     last = run.last.compact
     ci = find_contacts(last.centers, last.radii)
-    v_end = L.own_volumes(last.radii, ci.i, ci.j, ci.dist)
+    v_end = own_volumes(last.radii, ci.i, ci.j, ci.dist)
     np.testing.assert_allclose(v_end, v_start, rtol=1e-10)
     assert np.all(last.radii > c.radii - 1e-15) and np.any(last.radii > c.radii)
 
@@ -508,7 +516,7 @@ def test_conserve_volume_keeps_own_volumes():
 def test_until_vv_stop_and_new_contacts_join():
     c = _cube(k=4, radius=0.52)
     run = vs.sinter_lpr(
-        c, until_vv=0.7, max_steps=400, max_move=0.05, measure="qmc", n_points=4096, rng=1
+        c, until_vv=0.7, max_steps=400, max_move=0.05, sphere_method="qmc", n_points=4096, rng=1
     )
     assert run.status in ("until_vv", "boundary")
     ncont = [s.n_contacts for s in run.states[1:]]
@@ -521,7 +529,13 @@ def test_boundary_warning_then_stop():
     c = c.replace(rve=[[0.25] * 3, [0.95] * 3])  # the surface starts 0.27 out, a radius is 0.22
     with pytest.warns(L.LPRBoundaryWarning):
         run = vs.sinter_lpr(
-            c, until_vv=1.0, max_steps=3000, max_move=0.05, measure="qmc", n_points=2048, rng=0
+            c,
+            until_vv=1.0,
+            max_steps=3000,
+            max_move=0.05,
+            sphere_method="qmc",
+            n_points=2048,
+            rng=0,
         )
     assert run.status == "boundary"
 
@@ -536,7 +550,13 @@ def test_boundary_stop_ignores_left_behind_particles():
     c = vs.Compact(x, r, box=cube.box, rve=[[0.15] * 3, [1.05] * 3])  # 0.16 in, radii 0.11
     with pytest.warns(L.LPRBoundaryWarning):
         run = vs.sinter_lpr(
-            c, until_vv=1.0, max_steps=2000, max_move=0.05, measure="qmc", n_points=1024, rng=0
+            c,
+            until_vv=1.0,
+            max_steps=2000,
+            max_move=0.05,
+            sphere_method="qmc",
+            n_points=1024,
+            rng=0,
         )
     assert run.status == "boundary"
 
@@ -552,7 +572,7 @@ def test_boundary_stop_ignores_left_behind_particles():
 
 def test_error_leaves_last_good_state():
     c = vs.Compact(*lattice(k=3, radius=0.55))
-    run = vs.sinter_lpr(c, max_steps=2, until_vv=1.0, lazy=True, measure="qmc", n_points=2048)
+    run = vs.sinter_lpr(c, max_steps=2, until_vv=1.0, lazy=True, sphere_method="qmc", n_points=2048)
     run.run()
     good = run.last
     run.set_solver("cg", tol=1e-300)
@@ -568,7 +588,7 @@ def test_no_warnings_on_quiet_run():
     c = vs.Compact(*lattice(k=3, radius=0.55))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        vs.sinter_lpr(c, max_steps=2, until_vv=1.0, measure="qmc", n_points=2048)
+        vs.sinter_lpr(c, max_steps=2, until_vv=1.0, sphere_method="qmc", n_points=2048)
 
 
 @pytest.mark.slow
@@ -594,8 +614,20 @@ def test_lpr_path_of_a_plain_compact_follows_the_isotropic_one():
             green = c
     iso = np.array(iso)
     sigma = iso.std(axis=0, ddof=1)
-    run = vs.sinter_lpr(green, until_vv=0.8, max_move=0.05, measure="exact")
+    run = vs.sinter_lpr(green, until_vv=0.8, max_move=0.05, sphere_method="exact")
     assert run.status == "until_vv"
     vv = np.maximum.accumulate([s.vv for s in run.states])
     lpr = np.interp(grid, vv, [s.measures.sss for s in run.states])
     assert np.all(np.abs(lpr - iso[0]) < 3 * sigma), (lpr - iso[0], sigma)
+
+
+def test_sphere_method_default_and_choices():
+    c = vs.Compact(*lattice(k=2, radius=0.55))
+    run = vs.sinter_lpr(c, max_steps=1, until_vv=1.0)
+    assert run.sphere_method == "exact" and run.last.measures.method == "exact"
+    assert run.last.measures == vs.sphere_measures(run.last.compact, method="exact")
+    for bad in ("auto", "lattice"):
+        with pytest.raises(ValueError, match="sphere_method"):
+            vs.sinter_lpr(c, max_steps=1, sphere_method=bad)
+    with pytest.raises(TypeError, match="measure"):
+        vs.sinter_lpr(c, max_steps=1, measure="qmc")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -28,7 +29,7 @@ def lattice(k=4, h=0.12, radius=0.62, rng=0):
     return vs.Compact(x, r)
 
 
-KW = dict(until_vv=1.0, measure="qmc", n_points=1024, conserve_volume=True, rng=3)
+KW = dict(until_vv=1.0, sphere_method="qmc", n_points=1024, conserve_volume=True, rng=3)
 
 
 def test_stop_and_resume_from_checkpoint_is_bit_identical(tmp_path):
@@ -101,6 +102,30 @@ def test_resume_refuses_another_run(tmp_path):
     same = vs.sinter_lpr(c, max_steps=4, **KW)
     assert other.last.solve.backend == "cg"
     np.testing.assert_allclose(other.last.compact.centers, same.last.compact.centers, atol=1e-9)
+
+
+def test_checkpoint_written_before_the_sphere_method_rename_resumes(tmp_path):
+    """Files whose settings say ``measure`` (its "auto" meant "exact") stay readable."""
+    c = lattice(k=3)
+    kw = {**KW, "sphere_method": "exact"}
+    path = tmp_path / "run.npz"
+    vs.sinter_lpr(c, max_steps=3, checkpoint=path, **kw)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    settings = meta["settings"]
+    assert settings.pop("sphere_method") == "exact"
+    settings["measure"] = "auto"
+    arrays["meta"] = np.str_(json.dumps(meta))
+    np.savez(path, **arrays)
+    resumed = vs.sinter_lpr(c, max_steps=5, checkpoint=path, resume=True, **kw)
+    whole = vs.sinter_lpr(c, max_steps=5, **kw)
+    assert resumed.states[0].step == 3
+    np.testing.assert_array_equal(resumed.last.compact.centers, whole.last.compact.centers)
+    np.testing.assert_array_equal(resumed.last.compact.radii, whole.last.compact.radii)
+    assert resumed.last.vv == whole.last.vv
+    with pytest.raises(ValueError, match="sphere_method"):
+        vs.sinter_lpr(c, max_steps=5, checkpoint=path, resume=True, **{**KW, "n_points": 1024})
 
 
 def test_corrupt_newer_and_foreign_checkpoints_are_refused(tmp_path):

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
+from voxsinter.packing import checkpoint as pack_checkpoint
 from voxsinter.packing import deposition as packing
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +50,7 @@ def checkpoint_start(path):
 def test_stop_between_chunks_then_resume_is_bit_identical(tmp_path):
     path = tmp_path / "pack.npz"
     with pytest.raises(KeyboardInterrupt):
-        vs.pack(N, checkpoint=path, checkpoint_every=1e9, _stop=StopAfter(3), **KW)
+        vs.pack(N, checkpoint=path, checkpoint_every=1e9, stop=StopAfter(3), **KW)
     assert checkpoint_start(path) == 3 * CHUNK  # saved on the stop, not before (every=1e9)
     resumed = vs.pack(N, checkpoint=path, resume=True, **KW)
     whole = vs.pack(N, **KW)
@@ -58,6 +60,29 @@ def test_stop_between_chunks_then_resume_is_bit_identical(tmp_path):
     assert resumed.info["calibration"] == whole.info["calibration"]  # not redone, but kept
     assert resumed.info["resumed"] and not whole.info["resumed"]
     assert not path.exists()  # removed once the compact is built
+
+
+def test_stop_event_without_a_checkpoint_stops_after_the_chunk_under_way():
+    stop = threading.Event()
+    chunks = []
+
+    class Watch(threading.Event):  # sets itself while the second chunk is under way
+        def is_set(self):
+            chunks.append(1)
+            if len(chunks) == 2:
+                stop.set()
+            return stop.is_set()
+
+    with pytest.raises(KeyboardInterrupt):
+        vs.pack(N, stop=Watch(), **KW)
+    assert len(chunks) == 2  # looked at after each chunk, stopped after the second
+    quiet = vs.pack(N, stop=threading.Event(), **KW)  # never set: no effect
+    np.testing.assert_array_equal(quiet.centers, vs.pack(N, **KW).centers)
+
+
+def test_stop_must_be_an_event():
+    with pytest.raises(TypeError, match="stop"):
+        vs.pack(N, stop=True, **KW)
 
 
 def test_resume_without_a_checkpoint_starts_afresh(tmp_path):
@@ -73,16 +98,16 @@ _CHILD = textwrap.dedent(
     import os, signal, sys
     sys.path.insert(0, {root!r})
     import voxsinter as vs
-    from voxsinter.packing import deposition as packing
+    from voxsinter.packing import checkpoint, deposition as packing
     packing._CHUNK = {chunk}
-    save = packing._PackCheckpoint.save
+    save = checkpoint.PackCheckpoint.save
 
     def save_then_die(self, outer, radii, state):
         save(self, outer, radii, state)
         if state["start"] == 4 * {chunk}:
             os.kill(os.getpid(), signal.SIGKILL)  # a crash right after a checkpoint
 
-    packing._PackCheckpoint.save = save_then_die
+    checkpoint.PackCheckpoint.save = save_then_die
     vs.pack({n}, checkpoint={path!r}, checkpoint_every=0.0, **{kw!r})
     """
 )
@@ -104,7 +129,7 @@ def test_sigkill_mid_packing_then_resume_matches_an_uninterrupted_run(tmp_path):
 def test_resume_refuses_another_call_and_bad_files(tmp_path):
     path = tmp_path / "pack.npz"
     with pytest.raises(KeyboardInterrupt):
-        vs.pack(N, checkpoint=path, _stop=StopAfter(2), **KW)
+        vs.pack(N, checkpoint=path, stop=StopAfter(2), **KW)
     with pytest.raises(ValueError, match="another cv"):
         vs.pack(N, checkpoint=path, resume=True, **{**KW, "cv": 0.2})
     with pytest.raises(ValueError, match="another rng"):
@@ -120,12 +145,12 @@ def test_resume_refuses_another_call_and_bad_files(tmp_path):
         vs.pack(N, checkpoint=foreign, resume=True, **KW)
     with np.load(path) as data:
         arrays = {k: data[k] for k in data.files}
-    arrays["format_version"] = np.int64(packing.CHECKPOINT_VERSION + 1)
+    arrays["format_version"] = np.int64(pack_checkpoint.CHECKPOINT_VERSION + 1)
     newer = tmp_path / "newer.npz"
     np.savez(newer, **arrays)
     with pytest.raises(ValueError, match="packing checkpoint format version 2"):
         vs.pack(N, checkpoint=newer, resume=True, **KW)
-    arrays["format_version"] = np.int64(packing.CHECKPOINT_VERSION)
+    arrays["format_version"] = np.int64(pack_checkpoint.CHECKPOINT_VERSION)
     arrays["head"] = arrays["head"][:-1]  # a kernel would read past its end
     cut = tmp_path / "cut.npz"
     np.savez(cut, **arrays)
@@ -162,3 +187,25 @@ def test_external_sigkill_at_any_moment_then_resume(tmp_path, monkeypatch):
     assert resumed.info["resumed"]
     np.testing.assert_array_equal(resumed.centers, whole.centers)
     np.testing.assert_array_equal(resumed.radii, whole.radii)
+
+
+def test_shared_request_matching():
+    """voxsinter.core.checkpoint: the matching both checkpoint kinds use."""
+    from voxsinter.core import checkpoint as ck
+
+    saved = {"n": 3, "box": [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]], "max_steps": 10}
+    mine = {"n": 3, "box": np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]), "max_steps": 20}
+    assert ck.first_difference(saved, mine) == "max_steps"
+    assert ck.first_difference(saved, mine, ignore=("max_steps",)) is None  # numpy == lists
+    assert ck.first_difference({**saved, "old": 1}, mine, ignore=("max_steps",)) == "old"
+    assert ck.first_difference(saved, {**mine, "new": 1}, ignore=("max_steps",)) == "new"
+    said = r"written by X with another max_steps \(10; this call: 20\)"
+    with pytest.raises(ValueError, match=said):
+        ck.check_request("f.npz", saved, mine, context="by X with ")
+    with pytest.raises(ValueError, match="another step limit;"):
+        ck.check_request("f.npz", saved, mine, context="", labels={"max_steps": "step limit"})
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        ck.SaveClock(-1.0)
+    clock = ck.SaveClock(0.0)
+    assert clock.due()
+    assert not ck.SaveClock(1e9).due()

@@ -1,19 +1,20 @@
-"""Tests of packing.deposition: sequential deposition, C calibration, packing statistics."""
+"""Tests of voxsinter.packing: sequential deposition, C calibration, packing statistics,
+agglomeration."""
 
 from __future__ import annotations
 
+import json
 import math
-import sys
-import types
 
 import numpy as np
 import pytest
 
 import voxsinter as vs
 from voxsinter.core.compact import Compact
-from voxsinter.core.measures import Measures
 from voxsinter.core.reference import simple_cubic, simple_cubic_measures
+from voxsinter.measure.spheres.exact import exact_measures
 from voxsinter.packing import deposition as packing
+from voxsinter.packing.agglomerate import agglomerate
 
 # ----------------------------------------------------------------------------------------------
 # independent oracles
@@ -309,8 +310,8 @@ def test_heap_reaches_the_lid_and_fills_the_top_of_the_rve(p2000):
     rve = c.rve
     slab_top = c.replace(rve=[[rve[0, 0], rve[0, 1], rve[1, 2] - 0.15], rve[1]])
     slab_mid = c.replace(rve=[[rve[0, 0], rve[0, 1], 0.525], [rve[1, 0], rve[1, 1], 0.675]])
-    d_top, _ = packing._lattice_density(slab_top, 80)
-    d_mid, _ = packing._lattice_density(slab_mid, 80)
+    d_top = exact_measures(slab_top).vv
+    d_mid = exact_measures(slab_mid).vv
     assert d_top > d_mid - 0.04, (d_top, d_mid)
 
 
@@ -444,68 +445,13 @@ def test_stats_is_frozen(p2000):
         s.density = 1.0
 
 
-@pytest.mark.parametrize("radius", [0.3, 0.5, 0.6, 0.7])
-def test_lattice_density_against_simple_cubic_closed_form(radius):
-    exact = simple_cubic_measures(radius).vv
-    p, err = packing._lattice_density(simple_cubic(radius), 100)
-    assert abs(p - exact) < 2e-3  # lattice of 10^6 cell centres; error ~ surface / h^-1 ~ 1e-4
-    assert 0 < err < 1e-3
-
-
-def _fake_spheres(behaviour):
-    mod = types.ModuleType("voxsinter.measure.spheres.sampling")
-
-    def sphere_measures(compact, *, method="mc", **kwargs):
-        out = behaviour.get(method)
-        if out is None or isinstance(out, Exception):
-            raise out if out is not None else ValueError(f"method {method!r} unknown")
-        return out
-
-    mod.sphere_measures = sphere_measures
-    return mod
-
-
-def test_density_method_fallbacks(monkeypatch):
-    c = simple_cubic(0.6)
-    exact = simple_cubic_measures(0.6).vv
-    # no spheres module at all -> the lattice fallback, with an error figure
-    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.sampling", None)
-    s = vs.packing_stats(c)
-    assert s.density_method == "lattice"
-    assert abs(s.density - exact) < 2e-3 and s.density_err > 0
-    # exact refused -> qmc
-    fake_q = Measures(vv=0.123, sv_ss=0.0, sv_sv=0.0, vv_err=1e-4, method="qmc")
-    monkeypatch.setitem(
-        sys.modules,
-        "voxsinter.measure.spheres.sampling",
-        _fake_spheres({"exact": ValueError("not yet"), "qmc": fake_q}),
-    )
-    s = vs.packing_stats(c)
-    assert (s.density_method, s.density, s.density_err) == ("qmc", 0.123, 1e-4)
-    # exact available -> exact
-    fake_e = Measures(vv=0.456, sv_ss=0.0, sv_sv=0.0, method="exact")
-    monkeypatch.setitem(
-        sys.modules,
-        "voxsinter.measure.spheres.sampling",
-        _fake_spheres({"exact": fake_e, "qmc": fake_q}),
-    )
-    s = vs.packing_stats(c)
-    assert (s.density_method, s.density, s.density_err) == ("exact", 0.456, 0.0)
-    # neither method -> lattice again
-    monkeypatch.setitem(
-        sys.modules,
-        "voxsinter.measure.spheres.sampling",
-        _fake_spheres({"exact": NotImplementedError(), "qmc": None}),
-    )
-    assert vs.packing_stats(c).density_method == "lattice"
-
-
-def test_stats_real_sphere_measures_agree_with_closed_form():
-    # whatever method is available today must give the simple cubic cell's closed form
-    # (0.6, not 0.65: simple_cubic(0.65) is refused by rounding in its box padding)
+def test_stats_density_is_exact():
+    # the simple cubic cell's closed form (0.6, not 0.65: simple_cubic(0.65) is refused by
+    # rounding in its box padding)
     s = vs.packing_stats(simple_cubic(0.6))
     exact = simple_cubic_measures(0.6).vv
-    assert abs(s.density - exact) <= max(5 * s.density_err, 1e-9) + 2e-3
+    assert s.density_method == "exact" and s.density_err == 0.0
+    assert abs(s.density - exact) < 1e-12
 
 
 def test_stats_edge_cases():
@@ -551,3 +497,86 @@ def test_translated_box_gives_the_translated_packing():
     np.testing.assert_allclose(b.centers - shift, a.centers, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.radii, a.radii, rtol=1e-12)  # box side rounds differently
     np.testing.assert_allclose(b.rve - shift, a.rve, atol=1e-12)
+
+
+def _random_compact(n=200, seed=0, box=1.2):
+    gen = np.random.default_rng(seed)
+    r = 0.02 + 0.05 * gen.random(n)
+    x = gen.random((n, 3)) * box
+    return Compact(x, r, box=box, info={"made": "random", "seed": seed})
+
+
+# ----------------------------------------------------------------------------------------------
+# agglomerate (voxsinter.packing.agglomerate)
+
+
+def brute_agglomerate(centers, radii, points, void_radius):
+    """Indices kept: particles meeting no void ball (all pairs, no tree)."""
+    d = np.linalg.norm(centers[:, None, :] - points[None, :, :], axis=2)
+    hit = np.any(d < radii[:, None] + void_radius, axis=1)
+    return ~hit
+
+
+@pytest.mark.parametrize("n_voids, void_radius", [(25, 0.0), (10, 0.08), (1, 0.3), (0, 0.1)])
+def test_agglomerate_against_brute_force(n_voids, void_radius):
+    c = _random_compact(800, seed=4)
+    a = agglomerate(c, n_voids=n_voids, void_radius=void_radius, rng=7)
+    info = a.info["agglomeration"]
+    points = np.array(info["void_centers"], dtype=float).reshape(-1, 3)
+    assert points.shape == (n_voids, 3)
+    assert np.all(points >= c.box[0]) and np.all(points <= c.box[1])
+    keep = brute_agglomerate(np.asarray(c.centers), np.asarray(c.radii), points, void_radius)
+    np.testing.assert_array_equal(a.centers, c.centers[keep])
+    np.testing.assert_array_equal(a.radii, c.radii[keep])
+    assert info["removed"] == int((~keep).sum()) == c.n - a.n
+    assert info["n_voids"] == n_voids and info["void_radius"] == void_radius
+    np.testing.assert_array_equal(a.box, c.box)
+    np.testing.assert_array_equal(a.rve, c.rve)
+    if n_voids:
+        assert a.n < c.n
+    assert a.info["seed"] == 4  # the old info is kept
+
+
+def test_agglomerate_points_are_uniform_in_the_box():
+    c = Compact([[0.6, 0.6, 0.6]], [0.01], box=((0, 0, 0), (2.0, 1.0, 4.0)))
+    pts = np.array(agglomerate(c, n_voids=20_000, rng=1).info["agglomeration"]["void_centers"])
+    # mean of U(lo, hi) within 4 SE: SE = L / sqrt(12 n)
+    for a, L in enumerate((2.0, 1.0, 4.0)):
+        assert abs(pts[:, a].mean() - L / 2) < 4 * L / np.sqrt(12 * len(pts))
+
+
+def test_agglomerate_deterministic_and_saved(tmp_path):
+    c = _random_compact(300, seed=5)
+    a = agglomerate(c, n_voids=8, void_radius=0.05, rng=3)
+    b = agglomerate(c, n_voids=8, void_radius=0.05, rng=3)
+    d = agglomerate(c, n_voids=8, void_radius=0.05, rng=4)
+    assert a == b and a != d
+    back = Compact.load(a.save(tmp_path / "a"))
+    assert back.info["agglomeration"] == json.loads(json.dumps(a.info["agglomeration"]))
+
+
+def test_agglomerate_lowers_green_density():
+    c = vs.pack(1500, cv=0.24, mean_overlap=0.01, rng=8)
+    a = agglomerate(c, n_voids=15, void_radius=0.06, rng=2)
+    before, after = vs.packing_stats(c), vs.packing_stats(a)
+    assert a.n < c.n
+    assert after.density < before.density - 3 * (before.density_err + after.density_err)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(n_voids=-1), "n_voids"),
+        (dict(n_voids=3, void_radius=-0.1), "void_radius"),
+        (dict(n_voids=3, void_radius=float("nan")), "void_radius"),
+    ],
+)
+def test_agglomerate_bad_input(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        agglomerate(_random_compact(10), **kwargs)
+
+
+def test_agglomerate_type_and_empty_compact():
+    with pytest.raises(TypeError, match="compact"):
+        agglomerate("x", n_voids=3)
+    assert agglomerate(Compact(np.zeros((0, 3)), []), n_voids=5, rng=0).n == 0

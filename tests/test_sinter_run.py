@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 import voxsinter as vs
+from voxsinter.core.errors import TargetNotReached
 from voxsinter.core.reference import simple_cubic
 from voxsinter.sintering import isotropic as iso
-from voxsinter.sintering.run import SinterState, TargetNotReached, sinter
+from voxsinter.sintering.run import SinterState, sinter
 
 LPR = dict(sphere_method="exact", max_move=0.05)
 

@@ -1,9 +1,7 @@
-"""sphere_measures (measure.spheres.sampling): kernels against brute-force oracles, closed forms (two
-spheres, the simple cubic cell), honest standard errors, invariances and degenerate input."""
+"""sphere_measures (measure.spheres.sampling): kernels against brute-force oracles, closed forms
+(two spheres, the simple cubic cell), honest standard errors, invariances and degenerate input."""
 
 import math
-import sys
-import types
 
 import numpy as np
 import pytest
@@ -13,6 +11,7 @@ from voxsinter.core.geometry import pair_geometry
 from voxsinter.core.measures import Measures
 from voxsinter.core.reference import SC_MAX_RADIUS, simple_cubic, simple_cubic_measures
 from voxsinter.measure.spheres import _sampling_kernels as K
+from voxsinter.measure.spheres.exact import exact_measures
 from voxsinter.measure.spheres.sampling import _Setup, sphere_measures
 
 PI = math.pi
@@ -281,12 +280,12 @@ def test_standard_errors_are_right(method, volume):
 # ---------------------------------------------------------------- invariance
 def test_translation_rotation_permutation_scaling():
     comp = random_compact(9)
-    base = sphere_measures(comp, n_points=300_000, rng=1)
+    base = sphere_measures(comp, method="mc", n_points=300_000, rng=1)
     assert base.sv_ss > 0
     # translation of everything (box, window, spheres)
     t = np.array([0.3, -2.0, 5.0])
     moved = Compact(comp.centers + t, comp.radii, box=comp.box + t, rve=comp.rve + t)
-    agree2(base, sphere_measures(moved, n_points=300_000, rng=2))
+    agree2(base, sphere_measures(moved, method="mc", n_points=300_000, rng=2))
 
     # 90-degree rotation about z: (x, y, z) -> (L - y, x, z) maps the box [0, L]^3 onto itself
     def rot(p):
@@ -296,15 +295,15 @@ def test_translation_rotation_permutation_scaling():
     w = rot(comp.rve)
     rve = np.array([np.minimum(w[0], w[1]), np.maximum(w[0], w[1])])
     turned = Compact(rot(comp.centers), comp.radii, box=comp.box, rve=rve)
-    agree2(base, sphere_measures(turned, n_points=300_000, rng=3))
+    agree2(base, sphere_measures(turned, method="mc", n_points=300_000, rng=3))
     # permutation of the particle order
     perm = np.random.default_rng(4).permutation(comp.n)
     shuffled = Compact(comp.centers[perm], comp.radii[perm], box=comp.box, rve=comp.rve)
-    agree2(base, sphere_measures(shuffled, n_points=300_000, rng=4))
+    agree2(base, sphere_measures(shuffled, method="mc", n_points=300_000, rng=4))
     # scaling by L: V_V unchanged, S_V / L
     L = 2.5
     big = Compact(comp.centers * L, comp.radii * L, box=comp.box * L, rve=comp.rve * L)
-    m = sphere_measures(big, n_points=300_000, rng=5)
+    m = sphere_measures(big, method="mc", n_points=300_000, rng=5)
     scaled = Measures(
         vv=m.vv,
         sv_sv=m.sv_sv * L,
@@ -315,7 +314,7 @@ def test_translation_rotation_permutation_scaling():
     )
     agree2(base, scaled)
     # with the same seed the scaled run is the same estimate (the points scale with the window)
-    same = sphere_measures(big, n_points=300_000, rng=1)
+    same = sphere_measures(big, method="mc", n_points=300_000, rng=1)
     assert same.vv == pytest.approx(base.vv, rel=1e-3)
     assert same.sv_sv * L == pytest.approx(base.sv_sv, rel=1e-3)
 
@@ -345,7 +344,9 @@ def test_void_window_and_empty(method):
 
 def test_window_touching_sphere_only_at_a_point_is_void():
     comp = Compact([[0.5, 0.5, 0.5]], [0.1], box=1.2)
-    m = sphere_measures(comp, window=((0.6, 0.0, 0.0), (1.2, 1.2, 1.2)), n_points=10_000, rng=0)
+    m = sphere_measures(
+        comp, window=((0.6, 0.0, 0.0), (1.2, 1.2, 1.2)), method="mc", n_points=10_000, rng=0
+    )
     assert m.vv == 0 and m.sv_sv == 0
 
 
@@ -366,8 +367,8 @@ def test_spheres_outside_the_window_are_skipped():
     inside = Compact([[0.5, 0.5, 0.5]], [0.2], box=2.0, rve=((0, 0, 0), (1, 1, 1)))
     extra = np.array([[1.6, 1.6, 1.6], [1.5, 1.7, 1.6]])
     more = Compact(np.vstack([inside.centers, extra]), [0.2, 0.3, 0.3], box=2.0, rve=inside.rve)
-    a = sphere_measures(inside, n_points=50_000, rng=8)
-    b = sphere_measures(more, n_points=50_000, rng=8)
+    a = sphere_measures(inside, method="mc", n_points=50_000, rng=8)
+    b = sphere_measures(more, method="mc", n_points=50_000, rng=8)
     assert a == b  # identical: the far spheres never enter the computation
 
 
@@ -395,32 +396,25 @@ def test_window_outside_box_and_bad_arguments():
         sphere_measures(comp, rng="seed")
 
 
-def test_exact_dispatch(monkeypatch):
+def test_exact_is_the_default_and_hands_over_to_exact_measures():
     comp = random_compact(0)
-    calls = []
-
-    def fake(compact, window, *, progress=False):
-        calls.append((compact, np.asarray(window)))
-        return Measures(1.0, 2.0, 3.0, method="exact")
-
-    mod = types.ModuleType("voxsinter.measure.spheres.exact")
-    mod.exact_measures = fake
-    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.exact", mod)
-    m = sphere_measures(comp, method="exact")
-    assert m.method == "exact" and calls[0][0] is comp
-    np.testing.assert_array_equal(calls[0][1], comp.rve)
-    monkeypatch.setitem(sys.modules, "voxsinter.measure.spheres.exact", None)  # import now fails
-    with pytest.raises(ValueError, match="exact"):
-        sphere_measures(comp, method="exact")
+    m = sphere_measures(comp)
+    assert m.method == "exact" and m == exact_measures(comp, comp.rve)
+    win = ((0.2, 0.1, 0.3), (0.9, 1.0, 1.1))
+    assert sphere_measures(comp, window=win, method="exact") == exact_measures(comp, win)
+    # every argument is checked, whichever the method
+    with pytest.raises(ValueError, match="n_points"):
+        sphere_measures(comp, method="exact", n_points=10)
+    with pytest.raises(TypeError, match="rng"):
+        sphere_measures(comp, method="exact", rng="seed")
 
 
 @pytest.mark.parametrize("method", ["mc", "qmc"])
 def test_against_exact_module(method):
     # two independent implementations: sampling here, planes and caps in measure.spheres.exact
-    exact_mod = pytest.importorskip("voxsinter.measure.spheres.exact")
     comp = random_compact(21, n=50)
     win = ((0.15, 0.2, 0.1), (1.05, 0.95, 1.1))
-    exact = exact_mod.exact_measures(comp, win)
+    exact = exact_measures(comp, win)
     m = sphere_measures(comp, window=win, method=method, n_points=300_000, rng=13)
     assert m.sv_ss > 0
     agree(m, exact)

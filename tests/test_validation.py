@@ -207,10 +207,10 @@ BAD_CALLS = [
         "vv",
     ),
     (
-        "isotropic method",
-        lambda c, t: vs.sinter_isotropic(c, scale=[1.1], method="x"),
+        "isotropic model",
+        lambda c, t: vs.sinter_isotropic(c, scale=[1.1], model="x"),
         ValueError,
-        "method",
+        "model",
     ),
     ("lpr mu_n<0", lambda c, t: vs.sinter_lpr(c, mu_n=-1.0), ValueError, "mu_n"),
     ("lpr v0", lambda c, t: vs.sinter_lpr(c, v0="fast"), ValueError, "v0"),

@@ -1,16 +1,19 @@
-"""The Compact: spheres in a box with an RVE window; saving, loading, cropping, agglomeration."""
+"""The Compact: spheres in a box with an RVE window; saving, loading, cropping."""
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from voxsinter.core.npz import json_default, read_json, read_npz, write_npz
-from voxsinter.core.validation import as_float, as_float_array, as_int, as_rng, as_window
+from voxsinter.core.validation import as_float_array, as_window
 
-__all__ = ["FORMAT_VERSION", "Compact", "agglomerate", "default_rve"]
+__all__ = ["FORMAT_VERSION", "Compact", "default_rve"]
 
 #: Version of the .npz compact format written by :meth:`Compact.save`.
 FORMAT_VERSION = 1
@@ -54,8 +57,14 @@ class Compact:
     __slots__ = ("_box", "_centers", "_radii", "_rve", "info")
 
     def __init__(
-        self, centers, radii, *, box=((0.0, 0.0, 0.0), (1.2, 1.2, 1.2)), rve=None, info=None
-    ):
+        self,
+        centers: ArrayLike,
+        radii: ArrayLike,
+        *,
+        box: float | ArrayLike = ((0.0, 0.0, 0.0), (1.2, 1.2, 1.2)),
+        rve: ArrayLike | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> None:
         radii = as_float_array(radii, "radii", ndim=1, positive=True)
         if radii.size == 0:
             centers = as_float_array(np.reshape(centers, (-1, 3)), "centers", shape=(-1, 3))
@@ -129,7 +138,7 @@ class Compact:
             sizes = ""
         return f"Compact(n={self.n}{sizes}, box={fmt(self._box)}, rve={fmt(self._rve)})"
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         if not isinstance(other, Compact):
             return NotImplemented
         return (
@@ -141,7 +150,15 @@ class Compact:
 
     __hash__ = None
 
-    def replace(self, *, centers=None, radii=None, box=None, rve=None, info=None) -> Compact:
+    def replace(
+        self,
+        *,
+        centers: ArrayLike | None = None,
+        radii: ArrayLike | None = None,
+        box: float | ArrayLike | None = None,
+        rve: ArrayLike | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> Compact:
         """A new Compact with the given fields changed (the rest kept)."""
         return Compact(
             self._centers if centers is None else centers,
@@ -151,13 +168,13 @@ class Compact:
             info=self.info if info is None else info,
         )
 
-    def meets(self, window=None) -> np.ndarray:
+    def meets(self, window: float | ArrayLike | None = None) -> np.ndarray:
         """Boolean mask of the spheres that meet ``window`` (default the RVE)."""
         w = self._rve if window is None else as_window(window)
         nearest = np.clip(self._centers, w[0], w[1])
         return np.sum((nearest - self._centers) ** 2, axis=1) < self._radii**2
 
-    def crop(self, window=None) -> Compact:
+    def crop(self, window: float | ArrayLike | None = None) -> Compact:
         """The spheres that meet ``window`` (default the RVE), with ``window`` as the new RVE.
 
         The box is kept; only spheres that can contribute to measurements in the window remain.
@@ -167,7 +184,7 @@ class Compact:
         return Compact(self._centers[keep], self._radii[keep], box=self._box, rve=w, info=self.info)
 
     # ---- persistence -------------------------------------------------------------------
-    def save(self, path) -> Path:
+    def save(self, path: str | os.PathLike) -> Path:
         """Write the compact to an ``.npz`` file (no pickle; written atomically).
 
         Returns the path written (``.npz`` is appended when missing).
@@ -191,7 +208,7 @@ class Compact:
         )
 
     @classmethod
-    def load(cls, path) -> Compact:
+    def load(cls, path: str | os.PathLike) -> Compact:
         """Read a compact written by :meth:`save`; refuses other, newer or corrupt files."""
         data = read_npz(path, "voxsinter.compact", FORMAT_VERSION, "compact")
         try:
@@ -202,60 +219,3 @@ class Compact:
         return cls(
             arrays["centers"], arrays["radii"], box=arrays["box"], rve=arrays["rve"], info=info
         )
-
-
-def agglomerate(compact: Compact, *, n_voids, void_radius=0.0, rng=None) -> Compact:
-    """Make agglomerate-like voids by removing particles (MODEL.md section 4).
-
-    ``n_voids`` random points are drawn uniformly in the box; every particle that meets the ball
-    of radius ``void_radius`` about one of them (with the default 0: that contains the point) is
-    removed.
-
-    Parameters
-    ----------
-    compact : Compact
-    n_voids : int
-        Number of void centres k, >= 0.
-    void_radius : float
-        Radius of each void ball (RVE units), >= 0.
-    rng : numpy.random.Generator, int or None
-
-    Returns
-    -------
-    Compact
-        The remaining particles; ``info["agglomeration"]`` records the voids and how many
-        particles were removed.
-
-    Examples
-    --------
-    >>> c = Compact([[0.6, 0.6, 0.6]], [0.5])
-    >>> len(agglomerate(c, n_voids=20, rng=0))
-    0
-    """
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
-    k = as_int(n_voids, "n_voids", min_value=0)
-    void_radius = as_float(void_radius, "void_radius", min_value=0.0)
-    gen = as_rng(rng)
-    box = compact.box
-    points = box[0] + gen.random((k, 3)) * (box[1] - box[0])
-    remove = np.zeros(compact.n, dtype=bool)
-    if k and compact.n:
-        from scipy.spatial import cKDTree
-
-        tree = cKDTree(compact.centers)
-        reach = compact.radii.max() + void_radius
-        for p, cand in zip(points, tree.query_ball_point(points, reach)):
-            cand = np.asarray(cand, dtype=np.intp)
-            if cand.size:
-                d = np.linalg.norm(compact.centers[cand] - p, axis=1)
-                remove[cand[d < compact.radii[cand] + void_radius]] = True
-    info = dict(compact.info)
-    info["agglomeration"] = {
-        "n_voids": k,
-        "void_radius": void_radius,
-        "removed": int(remove.sum()),
-        "void_centers": points.tolist(),
-    }
-    keep = ~remove
-    return Compact(compact.centers[keep], compact.radii[keep], box=box, rve=compact.rve, info=info)

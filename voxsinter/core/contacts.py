@@ -1,7 +1,9 @@
 """Contact lists: all overlapping pairs of spheres with their radical-plane geometry.
 
-Found with scipy's cKDTree (local neighbour search, cost ~ n log n); reused by the sphere
-measures, the voxel renderer, packing statistics and both sintering models.
+The one neighbour search for pairs of spheres in the package: :func:`close_pairs` (scipy's
+cKDTree, local, cost ~ n log n) lists the candidate pairs and :func:`find_contacts` turns them
+into a :class:`Contacts` list; the sphere measures, the exact geometry, the voxel renderer, the
+packing statistics and both sintering models all take their pairs from here.
 """
 
 from __future__ import annotations
@@ -9,12 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from voxsinter.core.geometry import PairGeometry, pair_geometry
 from voxsinter.core.validation import as_float, as_float_array
 
-__all__ = ["Contacts", "find_contacts"]
+__all__ = ["Contacts", "close_pairs", "find_contacts"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,8 +78,65 @@ class Contacts:
         np.cumsum(np.bincount(src, minlength=self.n), out=indptr[1:])
         return indptr, dst[order].astype(np.int64), pair[order].astype(np.int64)
 
+    def touching(self, radii: ArrayLike) -> Contacts:
+        """The pairs of this (skin-padded) list that touch with other radii, for those radii.
 
-def find_contacts(centers, radii, *, skin=0.0) -> Contacts:
+        Parameters
+        ----------
+        radii : (n,) array_like
+            New radii of the same n spheres (the centres are unchanged).
+
+        Returns
+        -------
+        Contacts
+            The pairs with CDIST < R_i + R_j, their geometry for ``radii``, ``skin`` 0. Complete
+            (every touching pair) while no radius grew by more than ``skin / 2``.
+
+        Examples
+        --------
+        >>> c = find_contacts([[0, 0, 0], [2.5, 0, 0]], [1.0, 1.0], skin=1.0)
+        >>> len(c), len(c.touching([1.0, 1.0])), len(c.touching([1.3, 1.3]))
+        (1, 0, 1)
+        """
+        radii = as_float_array(radii, "radii", shape=(self.n,), positive=True)
+        keep = self.dist < radii[self.i] + radii[self.j]
+        i, j, d = self.i[keep], self.j[keep], self.dist[keep]
+        geom = pair_geometry(radii[i], radii[j], d)
+        return Contacts(i, j, d, self.normal[keep], geom, self.n, 0.0)
+
+
+def close_pairs(centers: ArrayLike, cutoff: float) -> np.ndarray:
+    """Every pair of points closer than ``cutoff``: the raw neighbour search.
+
+    Parameters
+    ----------
+    centers : (n, 3) array_like
+    cutoff : float
+        Largest distance (>= 0; pairs at exactly ``cutoff`` may be listed too).
+
+    Returns
+    -------
+    (m, 2) ndarray of int64
+        Pairs (i, j), i < j, in the k-d tree's order (not sorted); :func:`find_contacts` sorts
+        and annotates them. Callers that sum over this order (the packing's mean overlap) rely
+        on it being the same from call to call.
+
+    Examples
+    --------
+    >>> close_pairs([[0, 0, 0], [1, 0, 0], [5, 0, 0]], 2.0).tolist()
+    [[0, 1]]
+    """
+    centers = as_float_array(centers, "centers", shape=(-1, 3))
+    cutoff = as_float(cutoff, "cutoff", min_value=0.0)
+    if len(centers) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    pairs = cKDTree(centers).query_pairs(cutoff, output_type="ndarray").astype(np.int64)
+    if len(pairs) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    return pairs
+
+
+def find_contacts(centers: ArrayLike, radii: ArrayLike, *, skin: float = 0.0) -> Contacts:
     """All pairs of spheres with CDIST < R_i + R_j + skin.
 
     Parameters
@@ -105,10 +165,7 @@ def find_contacts(centers, radii, *, skin=0.0) -> Contacts:
         empty = np.zeros(0, dtype=np.int64)
         z = np.zeros(0)
         return Contacts(empty, empty, z, np.zeros((0, 3)), pair_geometry(z, z + 1, z), n, skin)
-    tree = cKDTree(centers)
-    pairs = tree.query_pairs(2.0 * radii.max() + skin, output_type="ndarray").astype(np.int64)
-    if len(pairs) == 0:
-        pairs = np.zeros((0, 2), dtype=np.int64)
+    pairs = close_pairs(centers, 2.0 * radii.max() + skin)
     i, j = pairs[:, 0], pairs[:, 1]
     vec = centers[j] - centers[i]
     dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))

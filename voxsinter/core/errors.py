@@ -14,6 +14,7 @@ __all__ = [
     "LPRBoundaryWarning",
     "LPRSolveError",
     "SceneError",
+    "TargetNotReached",
     "TripleOverlapWarning",
     "UnderResolvedWarning",
 ]
@@ -61,3 +62,20 @@ class TripleOverlapWarning(RuntimeWarning):
 
 class LPRBoundaryWarning(RuntimeWarning):
     """The compact's outer surface is nearing the RVE (the run stops one mean radius from it)."""
+
+
+class TargetNotReached(RuntimeError):
+    """A sintering run stopped before it reached a V_V^S target.
+
+    Attributes
+    ----------
+    target_vv : float
+        The first target not reached.
+    status : str
+        Why the run stopped (the LPR run's ``status``: "max_steps", "boundary", "stalled", ...).
+    """
+
+    def __init__(self, message: str, *, target_vv: float, status: str):
+        super().__init__(message)
+        self.target_vv = target_vv
+        self.status = status

@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: Cap on |d_ij| (near-concentric unequal pairs put the radical plane near infinity).
 _DMAX = 1e300
@@ -35,32 +36,33 @@ __all__ = [
     "cap_area",
     "cap_volume",
     "lens_volume",
+    "own_volumes",
     "pair_geometry",
     "sphere_volume",
 ]
 
 
-def sphere_volume(r):
+def sphere_volume(r: ArrayLike) -> np.ndarray:
     """Volume 4/3 pi r^3."""
     r = np.asarray(r, dtype=np.float64)
     return 4.0 / 3.0 * np.pi * r**3
 
 
-def cap_volume(r, h):
+def cap_volume(r: ArrayLike, h: ArrayLike) -> np.ndarray:
     """Volume of a spherical cap of height h (0 <= h <= 2r) of a ball of radius r."""
     r = np.asarray(r, dtype=np.float64)
     h = np.clip(np.asarray(h, dtype=np.float64), 0.0, 2.0 * r)
     return np.pi * h * h * (3.0 * r - h) / 3.0
 
 
-def cap_area(r, h):
+def cap_area(r: ArrayLike, h: ArrayLike) -> np.ndarray:
     """Curved area 2 pi r h of a spherical cap of height h."""
     r = np.asarray(r, dtype=np.float64)
     h = np.clip(np.asarray(h, dtype=np.float64), 0.0, 2.0 * r)
     return 2.0 * np.pi * r * h
 
 
-def lens_volume(ri, rj, dist):
+def lens_volume(ri: ArrayLike, rj: ArrayLike, dist: ArrayLike) -> np.ndarray:
     """Volume of the intersection of two balls (the textbook lens formula, any regime).
 
     Notes
@@ -119,7 +121,7 @@ class PairGeometry:
     contained: np.ndarray
 
 
-def pair_geometry(ri, rj, dist) -> PairGeometry:
+def pair_geometry(ri: ArrayLike, rj: ArrayLike, dist: ArrayLike) -> PairGeometry:
     """Radical-plane geometry of sphere pairs.
 
     Parameters
@@ -198,3 +200,59 @@ def pair_geometry(ri, rj, dist) -> PairGeometry:
         overlapping=overlapping,
         contained=contained,
     )
+
+
+def own_volumes(
+    radii: ArrayLike,
+    i: ArrayLike,
+    j: ArrayLike,
+    dist: ArrayLike,
+    *,
+    geometry: PairGeometry | None = None,
+) -> np.ndarray:
+    """Each particle's own volume: its ball minus its caps beyond the radical planes of its pairs.
+
+    Parameters
+    ----------
+    radii : (n,) array_like
+        Radii (> 0).
+    i, j : (m,) array_like of int
+        The pairs (contacts) to cut by, indices into ``radii``.
+    dist : (m,) array_like
+        Their centre distances CDIST.
+    geometry : PairGeometry, optional
+        ``pair_geometry(radii[i], radii[j], dist)`` when the caller has it already (it is then
+        used as given, not computed again).
+
+    Returns
+    -------
+    (n,) ndarray
+        V_i = 4/3 pi R_i^3 - sum_j cap_i(j). Pairs apart add nothing; of a pair one inside the
+        other the inner ball is one whole cap (it owns nothing, as in the power diagram). Exact,
+        a partition of the solid into power cells whose values add up to its volume, while no
+        two caps of one particle overlap (three spheres sharing a point are double-counted).
+
+    Notes
+    -----
+    The cap of i beyond the ij radical plane at distance d_ij from x_i has height
+    h = R_i - d_ij and volume pi h^2 (3 R_i - h) / 3 (:func:`pair_geometry`).
+
+    Examples
+    --------
+    >>> v = own_volumes([1.0, 1.0], [0], [1], [1.5])
+    >>> bool(np.isclose(v.sum(), 2 * 4 / 3 * np.pi - np.pi * 0.5**2 * (1.5 + 4) / 12))
+    True
+    """
+    radii = np.asarray(radii, dtype=np.float64)
+    if radii.ndim != 1:
+        raise ValueError(f"radii must be 1-D, got shape {radii.shape}")
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    if i.shape != j.shape or i.ndim != 1:
+        raise ValueError(f"i and j must be 1-D of one length, got shapes {i.shape} and {j.shape}")
+    n = len(radii)
+    if len(i) and (min(i.min(), j.min()) < 0 or max(i.max(), j.max()) >= n):
+        raise ValueError(f"i and j must index the {n} radii")
+    g = pair_geometry(radii[i], radii[j], dist) if geometry is None else geometry
+    caps = np.bincount(i, g.cap_volume_i, minlength=n) + np.bincount(j, g.cap_volume_j, minlength=n)
+    return 4.0 / 3.0 * np.pi * radii**3 - caps

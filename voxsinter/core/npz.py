@@ -7,15 +7,17 @@ format, a newer version and a corrupt archive with a ValueError that names the f
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from voxsinter.core.atomic import atomic_path
 
 
-def json_default(obj):
+def json_default(obj: Any) -> Any:
     """``json.dumps(default=...)`` for numpy scalars and arrays."""
     if isinstance(obj, np.generic):
         return obj.item()
@@ -24,7 +26,7 @@ def json_default(obj):
     raise TypeError(f"value of type {type(obj).__name__} is not JSON-serialisable")
 
 
-def write_npz(path, fmt: str, version: int, **arrays) -> Path:
+def write_npz(path: str | os.PathLike, fmt: str, version: int, **arrays: Any) -> Path:
     """Write ``arrays`` with the format tag and version to ``path`` (atomically)."""
     path = Path(path)
     with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
@@ -32,7 +34,7 @@ def write_npz(path, fmt: str, version: int, **arrays) -> Path:
     return path
 
 
-def read_npz(path, fmt: str, version: int, what: str) -> dict:
+def read_npz(path: str | os.PathLike, fmt: str, version: int, what: str) -> dict[str, np.ndarray]:
     """The arrays of a file written by :func:`write_npz` (without the tag and version).
 
     ``what`` names the kind of file in the error messages ("compact", "LPR checkpoint").
@@ -63,7 +65,7 @@ def read_npz(path, fmt: str, version: int, what: str) -> dict:
         raise ValueError(f"{path} is not a readable voxsinter {what} file: {exc}") from None
 
 
-def read_json(path, text, what: str):
+def read_json(path: str | os.PathLike, text: Any, what: str) -> Any:
     """``json.loads(text)`` with a ValueError naming the file when it is corrupt."""
     try:
         return json.loads(str(text))

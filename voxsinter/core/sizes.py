@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from voxsinter.core.validation import as_float, as_float_array, as_int, as_rng
 
@@ -19,7 +20,14 @@ def cv_from_sigma(sigma: float) -> float:
     return float(np.sqrt(np.expm1(sigma * sigma)))
 
 
-def lognormal_radii(n, *, median=1.0, cv=None, sigma=None, rng=None) -> np.ndarray:
+def lognormal_radii(
+    n: int,
+    *,
+    median: float = 1.0,
+    cv: float | None = None,
+    sigma: float | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> np.ndarray:
     """Draw ``n`` log-normal radii.
 
     Parameters
@@ -64,7 +72,7 @@ def lognormal_radii(n, *, median=1.0, cv=None, sigma=None, rng=None) -> np.ndarr
     return median * np.exp(sigma * gen.standard_normal(n))
 
 
-def fit_lognormal(radii) -> tuple[float, float]:
+def fit_lognormal(radii: ArrayLike) -> tuple[float, float]:
     """Maximum-likelihood (median, sigma) of a log-normal fitted to measured radii.
 
     Parameters

@@ -1,29 +1,34 @@
-"""Green compacts by sequential deposition with a potential-function Monte Carlo (MODEL.md 2).
+"""Green compacts by sequential deposition with a potential-function Monte Carlo (docs/model.md §2).
 
-``pack`` draws log-normal radii, sizes them so the n particles overfill the box, and deposits
-them one at a time (numba kernels in :mod:`voxsinter.packing._kernels`); ``packing_stats`` reports
-green density in the RVE, mean overlap, mean coordination and the particle count in the RVE.
+``pack`` draws log-normal radii, sizes them so the n particles overfill the box, calibrates the
+penalty C on pilot packings and deposits the particles one at a time (numba kernels in
+:mod:`voxsinter.packing._kernels`). Its checkpoint file is :mod:`voxsinter.packing.checkpoint`;
+:func:`voxsinter.packing_stats` (:mod:`voxsinter.packing.stats`) reports on the result.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
+import os
+import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from voxsinter.core import defaults
 from voxsinter.core.compact import Compact
-from voxsinter.core.npz import json_default, read_json, read_npz, write_npz
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.sizes import lognormal_radii
 from voxsinter.core.validation import as_float, as_int, as_rng, as_window
 from voxsinter.packing import _kernels as _k
+from voxsinter.packing.checkpoint import PackCheckpoint
+from voxsinter.packing.stats import _mean_overlap
 
-__all__ = ["PackingStats", "pack", "packing_stats"]
+__all__ = ["pack"]
 
 #: Default sum of ball volumes / box volume the drawn radii are sized for. Sequential deposition
 #: reaches about 0.55-0.62 (more with more overlap), so 0.68 makes the heap reach the lid with a
@@ -33,8 +38,6 @@ DEFAULT_FILL = 0.68
 # Particles deposited per kernel call. numba's generator is reseeded at the start of every chunk
 # (see _chunk_seed), so the packing depends on this number; a checkpoint records it.
 _CHUNK = 2000
-CHECKPOINT_FORMAT = "voxsinter.pack_checkpoint"
-CHECKPOINT_VERSION = 1
 # Pilot packings used to calibrate the penalty C for ``mean_overlap=``.
 _PILOT_N = 1500
 _CALIBRATION_TOL = 0.05
@@ -49,63 +52,6 @@ _GROW = 1.04
 _GROW_SIZED = 1.02
 # Solid the n balls hold, relative to the density a pilot packing reached (overfill margin).
 _FILL_MARGIN = 1.10
-
-
-@dataclass(frozen=True, slots=True)
-class PackingStats:
-    """Statistics of a green compact.
-
-    Attributes
-    ----------
-    density : float
-        Green density: solid volume fraction of the union of the spheres inside the RVE.
-    density_err : float
-        Its standard error (0 when exact).
-    density_method : str
-        How it was obtained: "exact" or "qmc" (:func:`voxsinter.sphere_measures`) or "lattice"
-        (the private fallback: a regular lattice of points in the RVE).
-    mean_overlap : float
-        Mean over overlapping pairs of (R_i + R_j - CDIST) / min(R_i, R_j), whole box; 0 when no
-        pair overlaps.
-    coordination : float
-        Mean number of overlapping partners of the spheres whose centre lies in the RVE (the RVE
-        keeps the walls' and the lid's low coordination out); 0 when no centre lies in it.
-    n_in_rve : int
-        Number of sphere centres inside the RVE.
-    n : int
-        Number of spheres in the compact.
-    """
-
-    density: float
-    density_err: float
-    density_method: str
-    mean_overlap: float
-    coordination: float
-    n_in_rve: int
-    n: int
-
-
-def _mean_overlap(compact: Compact) -> float:
-    """Mean over overlapping pairs of (R_i + R_j - CDIST) / min(R_i, R_j); 0 with no overlap.
-
-    Examples
-    --------
-    >>> c = Compact([[0.5, 0.6, 0.6], [0.69, 0.6, 0.6]], [0.1, 0.1])
-    >>> round(_mean_overlap(c), 12)
-    0.1
-    """
-    from scipy.spatial import cKDTree
-
-    if compact.n < 2:
-        return 0.0
-    x, r = compact.centers, compact.radii
-    pairs = cKDTree(x).query_pairs(2.0 * r.max(), output_type="ndarray")
-    if len(pairs) == 0:
-        return 0.0
-    i, j = pairs[:, 0], pairs[:, 1]
-    gap = r[i] + r[j] - np.linalg.norm(x[j] - x[i], axis=1)
-    ov = gap[gap > 0] / np.minimum(r[i], r[j])[gap > 0]
-    return float(ov.mean()) if ov.size else 0.0
 
 
 def _as_box(box) -> np.ndarray:
@@ -237,26 +183,26 @@ def _initial_penalty(median, target, exponent):
 
 
 def pack(
-    n,
+    n: int,
     *,
-    cv=0.24,
-    mean_overlap=None,
-    penalty=None,
-    exponent=2.0,
-    box=1.2,
-    max_rejections=20,
-    step0=0.5,
-    shrink=0.5,
-    min_step=1e-3,
-    fill=DEFAULT_FILL,
-    rng=None,
-    progress=False,
-    checkpoint=None,
-    checkpoint_every=300.0,
-    resume=False,
-    _stop=None,
+    cv: float = defaults.CV,
+    mean_overlap: float | None = None,
+    penalty: float | None = None,
+    exponent: float = 2.0,
+    box: float | ArrayLike = defaults.PACKING_BOX,
+    max_rejections: int = 20,
+    step0: float = 0.5,
+    shrink: float = 0.5,
+    min_step: float = 1e-3,
+    fill: float = DEFAULT_FILL,
+    rng: np.random.Generator | int | None = None,
+    progress: bool = False,
+    checkpoint: str | os.PathLike | None = None,
+    checkpoint_every: float = defaults.CHECKPOINT_SECONDS,
+    resume: bool = False,
+    stop: threading.Event | None = None,
 ) -> Compact:
-    """Pack log-normal spheres into a box by sequential deposition (MODEL.md section 2).
+    """Pack log-normal spheres into a box by sequential deposition (docs/model.md §2).
 
     Parameters
     ----------
@@ -267,7 +213,8 @@ def pack(
         Coefficient of variation of the radii, >= 0 (0: monosized).
     mean_overlap : float, optional
         Wanted mean overlap of the finished packing, in (0, 0.5): the penalty C is calibrated
-        on pilot packings to reach it. Default (neither this nor ``penalty``): 0.005.
+        on pilot packings to reach it. Default (neither this nor ``penalty``):
+        ``voxsinter.core.defaults.MEAN_OVERLAP`` (0.005).
     penalty : float, optional
         The penalty constant C (> 0, in box length units) used as is; excludes ``mean_overlap``.
     exponent : float
@@ -293,15 +240,20 @@ def pack(
         Show a tqdm progress bar.
     checkpoint : str or Path, optional
         File (``.npz``) the deposition's whole state is written to, atomically, after the first
-        chunk of particles that ends ``checkpoint_every`` seconds after the last write (and, in
-        a study, on its first Ctrl-C). An interrupted call loses at most the work since the last
-        write. The file is removed once the compact is built.
+        chunk of particles that ends ``checkpoint_every`` seconds after the last write (and when
+        ``stop`` is set). An interrupted call loses at most the work since the last write. The
+        file is removed once the compact is built.
     checkpoint_every : float
         Seconds of wall time between checkpoints, >= 0 (0: after every chunk of 2,000).
     resume : bool
         Continue from ``checkpoint`` when that file exists (else start afresh). The call must
         repeat every argument of the interrupted one (a ValueError names the one that differs);
         the result is bit-identical to that of an uninterrupted call.
+    stop : threading.Event, optional
+        A stop request (a study sets it on the first Ctrl-C), looked at after every chunk of
+        the deposition: once it is set the packing writes ``checkpoint`` (when given) after the
+        chunk under way and raises KeyboardInterrupt, so that ``resume=True`` continues from
+        there. Anything with an ``is_set()`` method will do.
 
     Returns
     -------
@@ -364,31 +316,13 @@ def pack(
     t_start = time.perf_counter()
     n = as_int(n, "n", min_value=1)
     cv = as_float(cv, "cv", min_value=0.0)
-    if mean_overlap is not None and penalty is not None:
-        raise ValueError("give either mean_overlap or penalty, not both")
-    if penalty is not None:
-        penalty = as_float(penalty, "penalty", min_value=0.0, min_inclusive=False)
-    elif mean_overlap is None:
-        mean_overlap = 0.005
-    if mean_overlap is not None:
-        mean_overlap = as_float(
-            mean_overlap,
-            "mean_overlap",
-            min_value=0.0,
-            max_value=0.5,
-            min_inclusive=False,
-            max_inclusive=False,
-        )
-    exponent = as_float(exponent, "exponent", min_value=0.0, min_inclusive=False)
+    mean_overlap, penalty = _overlap_or_penalty(mean_overlap, penalty)
+    knobs = _knobs(exponent, max_rejections, step0, shrink, min_step)
     box = _as_box(box)
-    max_rejections = as_int(max_rejections, "max_rejections", min_value=1)
-    step0 = as_float(step0, "step0", min_value=0.0, min_inclusive=False)
-    shrink = as_float(
-        shrink, "shrink", min_value=0.0, max_value=1.0, min_inclusive=False, max_inclusive=False
-    )
-    min_step = as_float(min_step, "min_step", min_value=0.0, max_value=step0, min_inclusive=False)
     fill = as_float(fill, "fill", min_value=0.0, max_value=2.0, min_inclusive=False)
     gen = as_rng(rng)
+    if stop is not None and not callable(getattr(stop, "is_set", None)):
+        raise TypeError(f"stop must be a threading.Event or None, got {type(stop).__name__}")
 
     unit = lognormal_radii(n, median=1.0, cv=cv, rng=gen)
     order = gen.permutation(n)
@@ -403,13 +337,6 @@ def pack(
             f"diameter {2 * radii.max():.4g} > box side {size.min():.4g}; ask for more "
             "particles or a larger box"
         )
-    knobs = dict(
-        exponent=exponent,
-        max_rejections=max_rejections,
-        step0=step0,
-        shrink=shrink,
-        min_step=min_step,
-    )
 
     every = as_float(checkpoint_every, "checkpoint_every", min_value=0.0)
     ckpt = None
@@ -418,42 +345,170 @@ def pack(
             n=n, cv=cv, mean_overlap=mean_overlap, penalty=penalty, box=box, fill=fill,
             seeds=seeds, chunk=_CHUNK, **knobs,
         )  # fmt: skip
-        ckpt = _PackCheckpoint(checkpoint, every, request, _stop)
+        ckpt = PackCheckpoint(checkpoint, every, request)
     saved = ckpt.load() if ckpt is not None and resume else None
 
     t_cal = time.perf_counter()
     if saved is None:
-        calibration = []
-        rescale = 1.0
-        if mean_overlap is not None:
-            penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
-            # The pilot shows what density deposition reaches: shrink the radii so that the n
-            # balls hold only _FILL_MARGIN more than that, so few particles are skipped at the lid
-            # (the refill loop below grows them again should the heap fall short).
-            reached = fill * calibration[-1]["placed_volume"]
-            if reached * _FILL_MARGIN < fill:
-                rescale = (reached * _FILL_MARGIN / fill) ** (1.0 / 3.0)
-                radii, scale, penalty = radii * rescale, scale * rescale, penalty * rescale
-                fill = reached * _FILL_MARGIN
-        outer = dict(
-            penalty=penalty, fill=fill, scale=scale, rescale=rescale, calibration=calibration,
-            refills=[], corrections=[], attempt=0,
-        )  # fmt: skip
+        outer, radii = _first_outer(
+            radii, box, fill, scale, mean_overlap, penalty, knobs, seeds, progress
+        )
         state = None
     else:
         outer, radii, state = saved
+        _check_resumed(ckpt.path, n, box, radii, state)
     t_dep = time.perf_counter()
 
-    def on_chunk(dep_state):
-        if ckpt is not None:
-            ckpt.after_chunk(outer, radii, dep_state)
+    def after_chunk(radii_now: np.ndarray, dep_state: dict[str, Any]) -> None:
+        stopping = stop is not None and stop.is_set()
+        if ckpt is not None and (stopping or ckpt.clock.due()):
+            ckpt.save(outer, radii_now, dep_state)
+        if stopping:
+            raise KeyboardInterrupt
 
-    # refills: the heap fell short of the lid, repack with larger radii; corrections: the pilot's
-    # C missed on the real packing, one force-balance step on log C and repack
+    centers, placed, full, radii, achieved = _deposit_until_full(
+        radii, box, outer, mean_overlap, knobs, seeds, state, after_chunk, progress
+    )
+    compact = Compact(centers[placed], radii[placed], box=box)
+    compact.info.update(
+        method="sequential deposition, potential-function Monte Carlo (MODEL.md 2)",
+        n_requested=n,
+        n_placed=int(placed.sum()),
+        n_skipped=int(n - placed.sum()),
+        cv=cv,
+        median_radius=float(outer["scale"]),
+        fill=outer["fill"],
+        radius_rescale=outer["rescale"],
+        heap_full=full,
+        refills=outer["refills"],
+        corrections=outer["corrections"],
+        penalty=float(outer["penalty"]),
+        mean_overlap_target=mean_overlap,
+        mean_overlap=achieved,
+        calibration=outer["calibration"],
+        kernel_seed=int(seeds[0]),
+        seconds=time.perf_counter() - t_start,
+        seconds_calibration=t_dep - t_cal,
+        seconds_deposition=time.perf_counter() - t_dep,
+        resumed=saved is not None,
+        **knobs,
+    )
+    if ckpt is not None:
+        ckpt.remove()
+    return compact
+
+
+def _overlap_or_penalty(mean_overlap, penalty) -> tuple[float | None, float | None]:
+    """The checked (mean_overlap, penalty) pair: one of them given, or the default overlap."""
+    if mean_overlap is not None and penalty is not None:
+        raise ValueError("give either mean_overlap or penalty, not both")
+    if penalty is not None:
+        penalty = as_float(penalty, "penalty", min_value=0.0, min_inclusive=False)
+    elif mean_overlap is None:
+        mean_overlap = defaults.MEAN_OVERLAP
+    if mean_overlap is not None:
+        mean_overlap = as_float(
+            mean_overlap,
+            "mean_overlap",
+            min_value=0.0,
+            max_value=0.5,
+            min_inclusive=False,
+            max_inclusive=False,
+        )
+    return mean_overlap, penalty
+
+
+def _knobs(exponent, max_rejections, step0, shrink, min_step) -> dict[str, Any]:
+    """The checked knobs of the descent, as the keyword arguments of :func:`_deposit`."""
+    exponent = as_float(exponent, "exponent", min_value=0.0, min_inclusive=False)
+    max_rejections = as_int(max_rejections, "max_rejections", min_value=1)
+    step0 = as_float(step0, "step0", min_value=0.0, min_inclusive=False)
+    shrink = as_float(
+        shrink, "shrink", min_value=0.0, max_value=1.0, min_inclusive=False, max_inclusive=False
+    )
+    min_step = as_float(min_step, "min_step", min_value=0.0, max_value=step0, min_inclusive=False)
+    return dict(
+        exponent=exponent,
+        max_rejections=max_rejections,
+        step0=step0,
+        shrink=shrink,
+        min_step=min_step,
+    )
+
+
+def _first_outer(
+    radii, box, fill, scale, mean_overlap, penalty, knobs, seeds, progress
+) -> tuple[dict[str, Any], np.ndarray]:
+    """(outer loop's starting state, radii): C calibrated on pilots (``mean_overlap``) or given.
+
+    With calibration the radii (and C with them) are shrunk to hold ``_FILL_MARGIN`` more than
+    the density the last pilot reached (``outer["rescale"]``).
+    """
+    calibration = []
+    rescale = 1.0
+    if mean_overlap is not None:
+        penalty = _calibrate(radii, box, mean_overlap, knobs, seeds[2:], calibration, progress)
+        # The pilot shows what density deposition reaches: shrink the radii so that the n balls
+        # hold only _FILL_MARGIN more than that, so few particles are skipped at the lid (the
+        # refill loop grows them again should the heap fall short).
+        reached = fill * calibration[-1]["placed_volume"]
+        if reached * _FILL_MARGIN < fill:
+            rescale = (reached * _FILL_MARGIN / fill) ** (1.0 / 3.0)
+            radii, scale, penalty = radii * rescale, scale * rescale, penalty * rescale
+            fill = reached * _FILL_MARGIN
+    outer = dict(
+        penalty=penalty, fill=fill, scale=scale, rescale=rescale, calibration=calibration,
+        refills=[], corrections=[], attempt=0,
+    )  # fmt: skip
+    return outer, radii
+
+
+def _check_resumed(path, n, box, radii, state) -> None:
+    """Refuse a checkpoint whose arrays do not fit the packing (the kernels index them
+    unchecked: their sizes must be the grid's)."""
+    start = int(state["start"])
+    ok = radii.shape == (n,) and bool(np.all(radii > 0)) and 0 <= start <= n
+    if ok:
+        nc = _grid(radii, box)[3]
+        ok = (
+            state["centers"].shape == (n, 3)
+            and state["placed"].shape == (n,)
+            and state["nxt"].shape == (n,)
+            and state["head"].shape == (int(np.prod(nc)),)
+            and state["colmax"].shape == (int(nc[0] * nc[1]),)
+            and (start % _CHUNK == 0 or start == n)
+        )
+    if not ok:
+        raise ValueError(
+            f"{path} is not a readable voxsinter packing checkpoint file (its arrays do "
+            "not fit the packing it names)"
+        )
+
+
+def _deposit_until_full(
+    radii: np.ndarray,
+    box: np.ndarray,
+    outer: dict[str, Any],
+    mean_overlap: float | None,
+    knobs: dict[str, Any],
+    seeds: np.ndarray,
+    state: dict[str, Any] | None,
+    after_chunk: Callable[[np.ndarray, dict[str, Any]], None],
+    progress: bool,
+) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray, float]:
+    """Deposit, and repack until the heap reaches the lid and C hits the mean overlap.
+
+    Refills: the heap fell short of the lid, repack with larger radii. Corrections: the pilot's
+    C missed on the real packing, one force-balance step on log C and repack. ``outer`` is
+    updated in place (it is what a checkpoint saves); ``state`` continues a checkpointed
+    deposition. Returns (centers, placed, full, radii, mean overlap reached).
+    """
+    size = box[1] - box[0]
+    exponent = knobs["exponent"]
     while True:
         centers, placed, full, _ = _deposit(
             radii, box, penalty=outer["penalty"], seed=int(seeds[0]), progress=progress,
-            state=state, on_chunk=on_chunk, **knobs,
+            state=state, on_chunk=lambda st, r=radii: after_chunk(r, st), **knobs,
         )  # fmt: skip
         state = None
         if not full:
@@ -475,143 +530,17 @@ def pack(
             if 2.0 * radii.max() > size.min():
                 raise ValueError("box is smaller than the largest particle after growing the radii")
             continue
-        achieved = _mean_overlap_arrays(centers[placed], radii[placed])
+        achieved = _mean_overlap(centers[placed], radii[placed])
         if (
             mean_overlap is None
             or len(outer["corrections"]) == _MAX_CORRECTIONS
             or abs(achieved / mean_overlap - 1.0) <= _CORRECTION_TOL
             or not achieved > 0
         ):
-            break
+            return centers, placed, full, radii, achieved
         outer["corrections"].append({"penalty": outer["penalty"], "mean_overlap": achieved})
         outer["penalty"] *= (achieved / mean_overlap) ** max(exponent - 1.0, 0.25)
         outer["attempt"] = 0
-    penalty, fill, scale = outer["penalty"], outer["fill"], outer["scale"]
-    rescale, calibration = outer["rescale"], outer["calibration"]
-    refills, corrections = outer["refills"], outer["corrections"]
-    compact = Compact(centers[placed], radii[placed], box=box)
-    compact.info.update(
-        method="sequential deposition, potential-function Monte Carlo (MODEL.md 2)",
-        n_requested=n,
-        n_placed=int(placed.sum()),
-        n_skipped=int(n - placed.sum()),
-        cv=cv,
-        median_radius=float(scale),
-        fill=fill,
-        radius_rescale=rescale,
-        heap_full=full,
-        refills=refills,
-        corrections=corrections,
-        penalty=float(penalty),
-        mean_overlap_target=mean_overlap,
-        mean_overlap=achieved,
-        calibration=calibration,
-        kernel_seed=int(seeds[0]),
-        seconds=time.perf_counter() - t_start,
-        seconds_calibration=t_dep - t_cal,
-        seconds_deposition=time.perf_counter() - t_dep,
-        resumed=saved is not None,
-        **knobs,
-    )
-    if ckpt is not None:
-        ckpt.remove()
-    return compact
-
-
-class _PackCheckpoint:
-    """The checkpoint file of one :func:`pack` call: what the call was, where it had got to."""
-
-    def __init__(self, path, every, request, stop):
-        self.path = Path(path)
-        self.every = every
-        self.request = json.loads(json.dumps(request, default=json_default))
-        self.stop = stop  # an object with is_set() (a study's Ctrl-C flag) or None
-        self.last_save = time.monotonic()
-
-    def after_chunk(self, outer, radii, state):
-        """Save when due; on a pending stop request save and raise KeyboardInterrupt."""
-        stopping = self.stop is not None and self.stop.is_set()
-        if stopping or time.monotonic() - self.last_save >= self.every:
-            self.save(outer, radii, state)
-        if stopping:
-            raise KeyboardInterrupt
-
-    def save(self, outer, radii, state):
-        meta = {"request": self.request, "outer": outer, "start": int(state["start"])}
-        arrays = {k: state[k] for k in ("centers", "placed", "head", "nxt", "colmax")}
-        write_npz(
-            self.path,
-            CHECKPOINT_FORMAT,
-            CHECKPOINT_VERSION,
-            meta=json.dumps(meta, default=json_default),
-            radii=radii,
-            **arrays,
-        )
-        self.last_save = time.monotonic()
-
-    def load(self):
-        """(outer, radii, deposition state) saved in the file, or None when there is no file."""
-        if not self.path.exists():
-            return None
-        arr = read_npz(self.path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "packing checkpoint")
-        try:
-            meta = read_json(self.path, arr.pop("meta"), "packing checkpoint")
-            theirs, outer, start = meta["request"], meta["outer"], int(meta["start"])
-            radii = np.ascontiguousarray(arr["radii"], dtype=np.float64)
-            state = {"centers": np.ascontiguousarray(arr["centers"], dtype=np.float64)}
-            for k in ("head", "nxt", "colmax"):
-                state[k] = np.ascontiguousarray(arr[k], dtype=np.int64)
-            state["placed"] = np.ascontiguousarray(arr["placed"], dtype=np.bool_)
-        except KeyError as exc:
-            raise ValueError(
-                f"{self.path} is not a readable voxsinter packing checkpoint file: {exc}"
-            ) from None
-        for k, mine in self.request.items():
-            if theirs.get(k) != mine:
-                said = (
-                    "rng (another random stream)"
-                    if k == "seeds"
-                    else (f"{k} ({theirs.get(k)!r}; this call: {mine!r})")
-                )
-                raise ValueError(
-                    f"checkpoint {self.path} was written by a pack() call with another {said}; "
-                    "give the same arguments to resume"
-                )
-        # the kernels index these arrays unchecked: their sizes must be the grid's
-        n, box = int(theirs["n"]), np.asarray(theirs["box"], dtype=np.float64)
-        ok = radii.shape == (n,) and bool(np.all(radii > 0)) and 0 <= start <= n
-        if ok:
-            nc = _grid(radii, box)[3]
-            ok = (
-                state["centers"].shape == (n, 3)
-                and state["placed"].shape == (n,)
-                and state["nxt"].shape == (n,)
-                and state["head"].shape == (int(np.prod(nc)),)
-                and state["colmax"].shape == (int(nc[0] * nc[1]),)
-                and (start % int(theirs["chunk"]) == 0 or start == n)
-            )
-        if not ok:
-            raise ValueError(
-                f"{self.path} is not a readable voxsinter packing checkpoint file (its arrays do "
-                "not fit the packing it names)"
-            )
-        state["start"] = start
-        return outer, radii, state
-
-    def remove(self):
-        self.path.unlink(missing_ok=True)
-
-
-def _mean_overlap_arrays(centers, radii) -> float:
-    if len(radii) < 2:
-        return 0.0
-    return _mean_overlap(Compact(centers, radii, box=_bounding(centers, radii)))
-
-
-def _bounding(centers, radii):
-    lo = (centers - radii[:, None]).min(axis=0)
-    hi = (centers + radii[:, None]).max(axis=0)
-    return np.array([lo, hi])
 
 
 def _calibrate(radii, box, target, knobs, seeds, history, progress) -> float:
@@ -643,7 +572,7 @@ def _calibrate(radii, box, target, knobs, seeds, history, progress) -> float:
             desc=f"calibrating C ({it + 1})",
             **knobs,
         )
-        mo = _mean_overlap_arrays(centers[placed], pilot[placed])
+        mo = _mean_overlap(centers[placed], pilot[placed])
         history.append(
             {
                 "penalty": c,
@@ -668,109 +597,3 @@ def _calibrate(radii, box, target, knobs, seeds, history, progress) -> float:
         prev = (logc, err)
         logc -= err / slope
     return math.exp(best[0])
-
-
-def _lattice_density(compact: Compact, points_per_axis: int = 100):
-    """Fraction of a regular lattice of points in the RVE inside at least one sphere."""
-    rve = compact.rve
-    size = rve[1] - rve[0]
-    m = points_per_axis
-    hx = size / m
-    inside = np.zeros((m, m, m), dtype=bool)  # axes (x, y, z): only a count is returned
-    ax = [rve[0][a] + (np.arange(m) + 0.5) * hx[a] for a in range(3)]
-    near = compact.meets(rve)
-    for c, r in zip(compact.centers[near], compact.radii[near]):
-        sl, coords = [], []
-        for a in range(3):
-            i0 = max(0, int(np.ceil((c[a] - r - rve[0][a]) / hx[a] - 0.5)))
-            i1 = min(m, int(np.floor((c[a] + r - rve[0][a]) / hx[a] - 0.5)) + 1)
-            sl.append(slice(i0, i1))
-            coords.append(ax[a][i0:i1] - c[a])
-        if any(s.start >= s.stop for s in sl):
-            continue
-        d2 = (
-            coords[0][:, None, None] ** 2
-            + coords[1][None, :, None] ** 2
-            + coords[2][None, None, :] ** 2
-        )
-        inside[sl[0], sl[1], sl[2]] |= d2 < r * r
-    npts = m**3
-    p = float(inside.sum()) / npts
-    err = math.sqrt(max(p * (1.0 - p), 0.0) / npts)
-    return p, err
-
-
-def _density(compact: Compact):
-    """(density, err, method): exact or qmc sphere measures when available, else a lattice."""
-    try:
-        from voxsinter.measure.spheres.sampling import sphere_measures
-    except ImportError:
-        sphere_measures = None
-    if sphere_measures is not None:
-        for method in ("exact", "qmc"):
-            try:
-                m = sphere_measures(compact, method=method)
-            except (ValueError, NotImplementedError):
-                continue
-            if np.isfinite(m.vv) and np.isfinite(m.vv_err):
-                return float(m.vv), float(m.vv_err), method
-    p, err = _lattice_density(compact)
-    return p, err, "lattice"
-
-
-def packing_stats(compact: Compact) -> PackingStats:
-    """Green density in the RVE, mean overlap, mean coordination and particles in the RVE.
-
-    Parameters
-    ----------
-    compact : Compact
-
-    Returns
-    -------
-    PackingStats
-
-    Notes
-    -----
-    density = |RVE ∩ union of balls| / |RVE|, from :func:`voxsinter.sphere_measures` with
-    method "exact" when available, else "qmc", else the fraction of a regular 100^3 lattice of
-    points (cell centres) in the RVE that lie inside some sphere ("lattice"; its reported error
-    is the binomial sqrt(p (1 - p) / 10^6), a conservative figure for a lattice).
-    mean overlap = mean over pairs with CDIST < R_i + R_j of (R_i + R_j - CDIST) / min(R_i, R_j).
-    coordination = mean over spheres with centre in the RVE of their number of overlapping
-    partners.
-
-    Examples
-    --------
-    >>> from voxsinter.core.reference import simple_cubic
-    >>> s = packing_stats(simple_cubic(0.55))
-    >>> s.n_in_rve, round(s.mean_overlap, 6), s.coordination
-    (1, 0.181818, 3.0)
-    """
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
-    density, err, method = _density(compact)
-    mo = _mean_overlap(compact)
-    x, r = compact.centers, compact.radii
-    rve = compact.rve
-    in_rve = np.all((x >= rve[0]) & (x < rve[1]), axis=1) if compact.n else np.zeros(0, bool)
-    coordination = 0.0
-    if in_rve.any() and compact.n > 1:
-        from scipy.spatial import cKDTree
-
-        pairs = cKDTree(x).query_pairs(2.0 * r.max(), output_type="ndarray")
-        if len(pairs):
-            i, j = pairs[:, 0], pairs[:, 1]
-            touch = np.linalg.norm(x[j] - x[i], axis=1) < r[i] + r[j]
-            deg = np.bincount(i[touch], minlength=compact.n) + np.bincount(
-                j[touch], minlength=compact.n
-            )
-            coordination = float(deg[in_rve].mean())
-    return PackingStats(
-        density=float(density),
-        density_err=float(err),
-        density_method=method,
-        mean_overlap=mo,
-        coordination=coordination,
-        n_in_rve=int(in_rve.sum()),
-        n=compact.n,
-    )

@@ -95,7 +95,14 @@ def skew(e: np.ndarray) -> np.ndarray:
     return out
 
 
-def contact_blocks(normal, d_ij, d_ji, weight, mu_n, mu_t):
+def contact_blocks(
+    normal: np.ndarray,
+    d_ij: np.ndarray,
+    d_ji: np.ndarray,
+    weight: np.ndarray,
+    mu_n: float,
+    mu_t: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 6 x 6 blocks K_ii, K_jj, K_ij of every contact, each (m, 6, 6) (module docstring)."""
     e = np.asarray(normal, dtype=np.float64)
     m = len(e)
@@ -128,7 +135,22 @@ def contact_blocks(normal, d_ij, d_ji, weight, mu_n, mu_t):
     return kii, kjj, kij
 
 
-def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=0.0, length=None):
+def assemble(
+    n: int,
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    d_ij: np.ndarray,
+    d_ji: np.ndarray,
+    weight: np.ndarray,
+    v0: np.ndarray,
+    *,
+    mu_n: float,
+    mu_t: float,
+    free: np.ndarray,
+    drag: float = 0.0,
+    length: np.ndarray | None = None,
+) -> tuple[sp.bsr_matrix, np.ndarray, np.ndarray]:
     """Reduced stiffness K (BSR, 6 x 6 blocks) and right-hand side b over the free particles.
 
     Parameters
@@ -219,14 +241,33 @@ def assemble(n, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t, free, drag=
     return K, b.reshape(-1), index
 
 
-def relative_velocity(u, i, j, normal, d_ij, d_ji):
+def relative_velocity(
+    u: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    d_ij: np.ndarray,
+    d_ji: np.ndarray,
+) -> np.ndarray:
     """(m, 3) dv = v_j - v_i - (d_ji w_j + d_ij w_i) x e_ij for velocities u (n, 6)."""
     v, w = u[:, :3], u[:, 3:]
     rot = d_ji[:, None] * w[j] + d_ij[:, None] * w[i]
     return v[j] - v[i] - np.cross(rot, normal)
 
 
-def contact_forces(u, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t):
+def contact_forces(
+    u: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+    normal: np.ndarray,
+    d_ij: np.ndarray,
+    d_ji: np.ndarray,
+    weight: np.ndarray,
+    v0: np.ndarray,
+    *,
+    mu_n: float,
+    mu_t: float,
+) -> np.ndarray:
     """(m, 3) forces F_ij = A [mu_n (dv_n + V0 e) + mu_t dv_t] on i from j (F_ji = -F_ij)."""
     dv = relative_velocity(u, i, j, normal, d_ij, d_ji)
     dvn = np.einsum("mk,mk->m", dv, normal)
@@ -234,7 +275,7 @@ def contact_forces(u, i, j, normal, d_ij, d_ji, weight, v0, *, mu_n, mu_t):
     return weight[:, None] * (mu_n * (dvn + v0)[:, None] * normal + mu_t * dvt)
 
 
-def rigid_modes(centers: np.ndarray, length=None) -> np.ndarray:
+def rigid_modes(centers: np.ndarray, length: np.ndarray | None = None) -> np.ndarray:
     """(6 f, 6) rigid-body modes (3 translations, 3 rotations about the centroid) of particles.
 
     With ``length`` the angular parts are scaled like the unknowns of :func:`assemble`.
@@ -283,7 +324,7 @@ class Factor:
 
     __slots__ = ("_A", "_lu", "_pardiso", "backend")
 
-    def __init__(self, K: sp.spmatrix, backend: str):
+    def __init__(self, K: sp.spmatrix, backend: str) -> None:
         self.backend = backend
         self._pardiso = None
         self._lu = None
@@ -348,7 +389,7 @@ class SolverCache:
 
     __slots__ = ("iters0", "key", "ml")
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.clear()
 
     def clear(self) -> None:
@@ -396,19 +437,19 @@ def direct_backend(solver: str, n_unknowns: int = _PARDISO_MIN_UNKNOWNS) -> str:
 
 
 def solve(
-    K,
-    b,
+    K: sp.spmatrix,
+    b: np.ndarray,
     *,
-    solver="direct",
-    tol=1e-10,
-    x0=None,
-    centers=None,
-    cache=None,
-    maxiter=None,
-    length=None,
-    key=None,
-    max_outer=200,
-):
+    solver: str = "direct",
+    tol: float = 1e-10,
+    x0: np.ndarray | None = None,
+    centers: np.ndarray | None = None,
+    cache: SolverCache | None = None,
+    maxiter: int | None = None,
+    length: np.ndarray | None = None,
+    key: object = None,
+    max_outer: int = 200,
+) -> tuple[np.ndarray, SolveInfo]:
     """Solve the SPD system K x = b to a relative residual ``tol``.
 
     Parameters

@@ -1,31 +1,30 @@
-"""Isotropic, homogeneous sintering by contact flattening (MODEL.md section 5).
+"""Isotropic, homogeneous sintering by contact flattening (docs/model.md §5).
 
-Two models, both without time, rearrangement or material properties:
+Two models (``model=``), both without time, rearrangement or material properties:
 
-* ``"radius_growth"`` (the reference model): centres stay fixed and every radius is multiplied by
+* ``"isotropic"`` (the reference model): centres stay fixed and every radius is multiplied by
   one common factor s >= 1. Densification is driven by ``scale=[s, ...]`` or by target densities
-  ``vv=[...]`` (s solved by a bracketed root find).
+  ``vv=[...]`` (s solved by a safeguarded Newton iteration or a bracketed root find).
 * ``"mass_conserving"`` (beyond the reference): centres approach affinely about the RVE centre,
   x -> c + (x - c)(1 - e), while each radius grows so that its particle's own solid volume (ball
   minus the caps beyond the radical planes of its contacts) keeps its initial value. It predicts
   the linear shrinkage e = Delta L / L0 as well as the density.
 
-V_V^S used to solve for the targets (``vv_method``):
+V_V^S used to solve for the targets (``sphere_method=``):
 
-* ``"exact"``: :func:`voxsinter.measure.spheres.exact.exact_measures` (exact geometry), when that module exists;
+* ``"exact"`` (default): :func:`voxsinter.measure.spheres.exact.exact_measures`, exact geometry;
+  for radius growth with its exact slope (Newton, typically 2-4 evaluations per target);
 * ``"qmc"``: :func:`voxsinter.sphere_measures` with ``method="qmc"`` and a fixed seed (so the
   estimate is a deterministic function of the radii and root finding works);
-* ``"lattice"``: a private, fast fallback: a fixed scrambled Sobol point set of 2**18 points in
-  the RVE (seed 0) tested against the spheres with a k-d tree. For radius growth every point's
-  covering threshold s*(p) = min_i |p - x_i| / R_i is computed once, so V_V^S(s) for any s is a
-  look-up and the root is exact for that point set;
-* ``"auto"`` (default): the first of exact, qmc, lattice that is available. A small lattice
-  (2**16 points) always supplies the starting point, so the slower sources are evaluated only a
-  few times per target (exact: Newton with the exact slope, typically 2-4 evaluations).
+* ``"lattice"``: a fast sampling estimate: the fixed scrambled Sobol set of 2**18 points in the
+  RVE of :class:`~voxsinter.measure.spheres.lattice.CoveringLattice`. For radius growth every
+  point's covering threshold s*(p) = min_i |p - x_i| / R_i is computed once, so V_V^S(s) for any
+  s is a look-up and the root is exact for that point set.
 
-The lattice is a sampling estimate: the 1e-4 tolerance then holds for the lattice's own V_V^S,
-whose error against the exact value is up to ~2e-3 with 2**18 points (binomial standard error
-~1e-3; measured in benchmarks/bench_isotropic.py): use it only where voxsinter.measure.spheres.exact is missing.
+A smaller lattice (2**16 points) always supplies the starting point of the "exact" and "qmc"
+root finds. The "lattice" estimate meets the 1e-4 tolerance for its own V_V^S, whose error
+against the exact value is up to ~2e-3 with 2**18 points (binomial standard error ~1e-3;
+measured in benchmarks/bench_isotropic.py).
 
 Each returned Compact's ``info["sintering"]`` records the model, the scale or shrinkage, the
 target, the V_V^S reached and the source used to measure it.
@@ -33,144 +32,53 @@ target, the V_V^S reached and the source used to measure it.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import inspect
 import math
 import numbers
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
-from scipy.spatial import cKDTree
 
+from voxsinter.core import defaults
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import Contacts, find_contacts
 from voxsinter.core.errors import TripleOverlapWarning
-from voxsinter.core.geometry import pair_geometry
+from voxsinter.core.geometry import own_volumes, pair_geometry
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_float, as_float_array, choice
+from voxsinter.measure.spheres.exact import exact_measures, exact_parts
+from voxsinter.measure.spheres.lattice import CoveringLattice
+from voxsinter.measure.spheres.sampling import sphere_measures
 
-__all__ = ["TripleOverlapWarning", "own_volumes", "sinter_isotropic", "triple_overlaps"]
+__all__ = ["TripleOverlapWarning", "sinter_isotropic", "triple_overlaps"]
 
-_METHODS = ("radius_growth", "mass_conserving")
-_VV_METHODS = ("auto", "exact", "qmc", "lattice")
-_TRIPLE = ("auto", "exact", "warn", "raise")
-# lattice fallback: number of Sobol points (2**m) and nearest neighbours kept per point
+_MODELS = ("isotropic", "mass_conserving")
+_SPHERE_METHODS = ("exact", "qmc", "lattice")
+_TRIPLE = ("exact", "warn", "raise")
+# the "lattice" source: number of Sobol points (2**m)
 _LATTICE_M = 18
 # smaller point set that only brackets the root for the exact / qmc sources
 _BRACKET_M = 16
-_KNN = 12
 
 
 # ---------------------------------------------------------------------------------------------
 # V_V^S sources
 # ---------------------------------------------------------------------------------------------
-class _Lattice:
-    """Fixed scrambled-Sobol points in a window with their nearest sphere centres.
-
-    ``ratio(rho, cap)`` returns, for every point, min_i |p - x_i| / rho_i (exact wherever it is
-    <= cap; points whose ratio exceeds ``cap`` may carry any value > cap).
-    """
-
-    def __init__(self, centers: np.ndarray, window: np.ndarray, m: int = _LATTICE_M):
-        self.m = m
-        from scipy.stats import qmc
-
-        u = qmc.Sobol(d=3, scramble=True, seed=0).random_base2(m)
-        self.points = window[0] + u * (window[1] - window[0])
-        self.n_points = len(self.points)
-        self.centers = centers
-        self.tree = cKDTree(centers)
-        k = min(_KNN, len(centers))
-        dist, idx = self.tree.query(self.points, k=k, workers=2)
-        if k == 1:
-            dist, idx = dist[:, None], idx[:, None]
-        self.dist = dist.astype(np.float64)
-        self.idx = idx.astype(np.int64)
-        self.k = k
-
-    def ratio(self, rho: np.ndarray, cap: float) -> np.ndarray:
-        r = np.min(self.dist / rho[self.idx], axis=1)
-        n = len(self.centers)
-        if self.k == n:
-            return r
-        # spheres beyond the k-th neighbour have ratio >= d_k / rho_max
-        rho_max = float(rho.max())
-        unsure = np.flatnonzero(
-            (r > self.dist[:, -1] / rho_max) & (self.dist[:, -1] / rho_max < cap)
-        )
-        k = self.k
-        while unsure.size and k < n:
-            k = min(4 * k, n)
-            dist, idx = self.tree.query(self.points[unsure], k=k, workers=2)
-            r[unsure] = np.minimum(r[unsure], np.min(dist / rho[idx], axis=1))
-            bound = dist[:, -1] / rho_max
-            unsure = unsure[(r[unsure] > bound) & (bound < cap)] if k < n else unsure[:0]
-        return r
-
-    def vv(self, rho: np.ndarray) -> float:
-        return float(np.count_nonzero(self.ratio(rho, 1.0) < 1.0)) / self.n_points
-
-
-def _exact_parts_function():
-    if importlib.util.find_spec("voxsinter.measure.spheres.exact") is None:
-        return None
-    return getattr(importlib.import_module("voxsinter.measure.spheres.exact"), "exact_parts", None)
-
-
-def _exact_function():
-    if importlib.util.find_spec("voxsinter.measure.spheres.exact") is None:
-        return None
-    mod = importlib.import_module("voxsinter.measure.spheres.exact")
-    return getattr(mod, "exact_measures", None)
-
-
-def _spheres_function():
-    if importlib.util.find_spec("voxsinter.measure.spheres.sampling") is None:
-        return None
-    mod = importlib.import_module("voxsinter.measure.spheres.sampling")
-    return getattr(mod, "sphere_measures", None)
-
-
-def _resolve_vv_method(vv_method: str) -> str:
-    if vv_method == "auto":
-        if _exact_function() is not None:
-            return "exact"
-        if _spheres_function() is not None:
-            return "qmc"
-        return "lattice"
-    if vv_method == "exact" and _exact_function() is None:
-        raise ValueError(
-            "vv_method='exact' needs voxsinter.measure.spheres.exact.exact_measures, which is not available; "
-            "use vv_method='qmc' or 'lattice'"
-        )
-    if vv_method == "qmc" and _spheres_function() is None:
-        raise ValueError(
-            "vv_method='qmc' needs voxsinter.sphere_measures (voxsinter/spheres.py), which is not "
-            "available; use vv_method='lattice'"
-        )
-    return vv_method
-
-
-def _measure_vv(compact: Compact, vv_method: str, contacts: Contacts | None = None) -> float:
-    """V_V^S of ``compact`` in its RVE by an external source ("exact" or "qmc")."""
-    if vv_method == "exact":
-        fn = _exact_function()
-        params = inspect.signature(fn).parameters
-        kwargs = {}
-        if "window" in params:
-            kwargs["window"] = compact.rve
-        if contacts is not None and "contacts" in params:
-            kwargs["contacts"] = contacts
-        m = fn(compact, **kwargs)
+def _measure_vv(compact: Compact, sphere_method: str) -> float:
+    """V_V^S of ``compact`` in its RVE by "exact" geometry or a fixed-seed "qmc" estimate."""
+    if sphere_method == "exact":
+        m = exact_measures(compact, compact.rve)
     else:
-        fn = _spheres_function()
-        m = fn(compact, window=compact.rve, method="qmc", n_points=2**20, rng=0)
+        m = sphere_measures(compact, window=compact.rve, method="qmc", n_points=2**20, rng=0)
     vv = float(m.vv)
     if not math.isfinite(vv):
-        raise RuntimeError(f"the {vv_method} V_V^S source returned {vv}")
+        raise RuntimeError(f"the {sphere_method} V_V^S source returned {vv}")
     return vv
+
+
+def _lattice_name(lat: CoveringLattice) -> str:
+    return f"lattice-sobol-2^{lat.m}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -188,14 +96,6 @@ def _check_compact(compact) -> None:
         raise TypeError(f"compact must be a Compact, got {type(compact).__name__}")
     if compact.n == 0:
         raise ValueError("compact must hold at least one sphere")
-
-
-def _sub_contacts(contacts: Contacts, radii: np.ndarray) -> Contacts:
-    """The pairs of a (skin-padded) contact list that overlap with the given radii."""
-    keep = contacts.dist < radii[contacts.i] + radii[contacts.j]
-    i, j, d = contacts.i[keep], contacts.j[keep], contacts.dist[keep]
-    geom = pair_geometry(radii[i], radii[j], d)
-    return Contacts(i, j, d, contacts.normal[keep], geom, contacts.n, 0.0)
 
 
 def _fit_box(box: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -218,46 +118,10 @@ def _info(compact: Compact, record: dict) -> dict:
 # ---------------------------------------------------------------------------------------------
 # own volumes, triple overlaps (mass-conserving model)
 # ---------------------------------------------------------------------------------------------
-def own_volumes(centers, radii, *, contacts: Contacts | None = None) -> np.ndarray:
-    """Each particle's own solid volume: its ball minus the caps beyond its radical planes.
-
-    Parameters
-    ----------
-    centers : (n, 3) array_like
-    radii : (n,) array_like
-    contacts : Contacts, optional
-        A contact list that includes every overlapping pair (found when omitted).
-
-    Returns
-    -------
-    (n,) ndarray
-        V_i = 4/3 pi R_i^3 - sum_j cap_i(j); exact (a power-cell partition of the solid, so the
-        values sum to the solid volume) while no two caps of one particle overlap (see
-        :func:`triple_overlaps`).
-
-    Notes
-    -----
-    The cap of i beyond the ij radical plane at distance d_ij from x_i has height h = R_i - d_ij
-    and volume pi h^2 (3 R_i - h) / 3 (voxsinter.core.geometry).
-
-    Examples
-    --------
-    >>> v = own_volumes([[0, 0, 0], [1.5, 0, 0]], [1.0, 1.0])
-    >>> bool(np.isclose(v.sum(), 2 * 4 / 3 * np.pi - np.pi * 0.5**2 * (1.5 + 4) / 12))
-    True
-    """
-    centers = as_float_array(centers, "centers", shape=(-1, 3))
-    radii = as_float_array(radii, "radii", shape=(len(centers),), positive=True)
-    if contacts is None:
-        contacts = find_contacts(centers, radii)
-    vec = centers[contacts.j] - centers[contacts.i]
-    dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-    g = pair_geometry(radii[contacts.i], radii[contacts.j], dist)
-    n = len(radii)
-    caps = np.bincount(contacts.i, g.cap_volume_i, minlength=n) + np.bincount(
-        contacts.j, g.cap_volume_j, minlength=n
-    )
-    return 4.0 / 3.0 * np.pi * radii**3 - caps
+def _pairwise_own(centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Own volumes by the pairwise formula (ball minus caps) over every contact."""
+    c = find_contacts(centers, radii)
+    return own_volumes(radii, c.i, c.j, c.dist)
 
 
 def _half_edges(centers, radii, ci, cj):
@@ -275,7 +139,9 @@ def _half_edges(centers, radii, ci, cj):
     return owner[order], normal[order], plane[order]
 
 
-def triple_overlaps(centers, radii, *, contacts: Contacts | None = None) -> np.ndarray:
+def triple_overlaps(
+    centers: ArrayLike, radii: ArrayLike, *, contacts: Contacts | None = None
+) -> np.ndarray:
     """Mask of particles two of whose caps overlap (three spheres share a point).
 
     Parameters
@@ -348,7 +214,6 @@ def triple_overlaps(centers, radii, *, contacts: Contacts | None = None) -> np.n
 
 def _exact_own(centers, radii):
     """Exact own volumes and free areas (power cells, any number of overlaps) of every particle."""
-    exact_parts = _exact_parts_function()
     lo = np.min(centers - radii[:, None], axis=0)
     hi = np.max(centers + radii[:, None], axis=0)
     pad = 0.01 * float(np.max(hi - lo)) + 2.0 * float(radii.max())
@@ -360,9 +225,10 @@ def _exact_own(centers, radii):
 def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=100):
     """Radii R with own volumes V_i(centers, R) = v0 (Newton on the sparse Jacobian).
 
-    ``exact``: the residual uses the exact own volumes (voxsinter.measure.spheres.exact) and the Jacobian's
-    diagonal the exact free areas; the coupling terms keep the pairwise disc areas (a chord
-    iteration, exact at convergence). Otherwise everything is pairwise (ball minus caps).
+    ``exact``: the residual uses the exact own volumes (voxsinter.measure.spheres.exact) and the
+    Jacobian's diagonal the exact free areas; the coupling terms keep the pairwise disc areas (a
+    chord iteration, exact at convergence). Otherwise everything is pairwise (ball minus caps,
+    :func:`voxsinter.core.geometry.own_volumes`).
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.linalg import spsolve
@@ -400,10 +266,7 @@ def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=
                 cj, pa2 * r[cj], minlength=n
             )
             if not exact:
-                caps = np.bincount(ci, g.cap_volume_i, minlength=n) + np.bincount(
-                    cj, g.cap_volume_j, minlength=n
-                )
-                vol = 4.0 / 3.0 * np.pi * r**3 - caps
+                vol = own_volumes(r, ci, cj, dist, geometry=g)
                 free = 4.0 * np.pi * r**2 - (
                     np.bincount(ci, np.where(ov, g.cap_area_i, 0.0), minlength=n)
                     + np.bincount(cj, np.where(ov, g.cap_area_j, 0.0), minlength=n)
@@ -445,15 +308,15 @@ def _solve_own_radii(centers, v0, r_guess, *, exact=False, rtol=1e-12, max_iter=
 # public
 # ---------------------------------------------------------------------------------------------
 def sinter_isotropic(
-    compact,
+    compact: Compact,
     *,
-    vv=None,
-    scale=None,
-    shrinkage=None,
-    method: str = "radius_growth",
+    vv: float | ArrayLike | None = None,
+    scale: float | ArrayLike | None = None,
+    shrinkage: float | ArrayLike | None = None,
+    model: str = "isotropic",
     tol: float = 1e-4,
-    vv_method: str = "auto",
-    triple: str = "auto",
+    sphere_method: str = defaults.SPHERE_METHOD,
+    triple: str = "exact",
     progress: bool = False,
 ) -> list[Compact]:
     """Isotropic, homogeneous sintering of a compact to target densities or scales.
@@ -465,47 +328,51 @@ def sinter_isotropic(
     vv : float or (k,) array_like, optional
         Target solid volume fractions V_V^S in the RVE, each in (green density, 1).
     scale : float or (k,) array_like, optional
-        Radius factors s >= 1 (``method="radius_growth"`` only).
+        Radius factors s >= 1 (``model="isotropic"`` only).
     shrinkage : float or (k,) array_like, optional
-        Linear shrinkages e = Delta L / L0 in [0, 0.5) (``method="mass_conserving"`` only).
-    method : {"radius_growth", "mass_conserving"}
+        Linear shrinkages e = Delta L / L0 in [0, 0.5) (``model="mass_conserving"`` only).
+    model : {"isotropic", "mass_conserving"}
+        Radius growth about fixed centres, or affine shrinkage at constant own volumes (module
+        docstring).
     tol : float
         Absolute tolerance on V_V^S when solving for ``vv`` targets (default 1e-4).
-    vv_method : {"auto", "exact", "qmc", "lattice"}
-        Source of V_V^S (see the module docstring).
-    triple : {"auto", "exact", "warn", "raise"}
+    sphere_method : {"exact", "qmc", "lattice"}
+        Source of V_V^S (see the module docstring); default "exact".
+    triple : {"exact", "warn", "raise"}
         Mass-conserving model only: how own volumes are computed where three spheres share a
         point (two caps of one particle overlap, so ball - sum(caps) double-counts).
-        "exact": own volumes are the exact ball-in-power-cell volumes of
-        :func:`voxsinter.measure.spheres.exact.exact_parts`, so mass is conserved exactly in every case.
-        "warn": pairwise formula; where caps overlap a :class:`TripleOverlapWarning` is issued
-        and the run carries on (mass then only approximately conserved). "raise": pairwise
-        formula, ValueError where caps overlap. "auto" (default): "exact" when voxsinter.measure.spheres.exact
-        is available, else "warn". ``info["sintering"]["triple_overlaps"]`` counts the particles
-        with overlapping caps either way.
+        "exact" (default): own volumes are the exact ball-in-power-cell volumes of
+        :func:`voxsinter.measure.spheres.exact.exact_parts`, so mass is conserved exactly in
+        every case. "warn": pairwise formula; where caps overlap a
+        :class:`TripleOverlapWarning` is issued and the run carries on (mass then only
+        approximately conserved). "raise": pairwise formula, ValueError where caps overlap.
+        ``info["sintering"]["triple_overlaps"]`` counts the particles with overlapping caps
+        either way.
     progress : bool
         Show a progress bar over the targets.
 
     Returns
     -------
     list of Compact
-        One per target, in the order given. ``info["sintering"]`` holds ``model``, ``method``,
-        ``scale`` (radius growth) or ``shrinkage`` (mass conserving), ``target_vv`` (None for
-        scale/shrinkage targets), ``vv`` (V_V^S reached), ``vv_method``, ``green_vv``,
-        ``n_contacts`` and, for the mass-conserving model, ``triple_overlaps`` and
-        ``exact_volume``.
+        One per target, in the order given. ``info["sintering"]`` holds ``model``, ``step``,
+        ``scale`` (isotropic) or ``shrinkage`` (mass conserving), ``target_vv`` (None for
+        scale/shrinkage targets), ``vv`` (V_V^S reached), ``vv_method`` (the source: "exact",
+        "qmc" or "lattice-sobol-2^m"), ``green_vv``, ``n_contacts`` and, for the
+        mass-conserving model, ``triple_overlaps``, ``own_volumes``, ``exact_volume`` and
+        ``window``.
 
     Notes
     -----
-    Radius growth: R_i(s) = s R_i, centres fixed. For a target V the factor s solves
+    Isotropic: R_i(s) = s R_i, centres fixed. For a target V the factor s solves
     V_V^S(s) = V. The lattice gives the starting point; with the exact source a safeguarded
     Newton iteration follows, using the exact slope: the union of balls grows only through its
     free surface, whose points move outward at R_i per unit s, so
     dV_V^S/ds = sum_i R_i A_free,i / |RVE| (A_free,i inside the RVE, from
-    :func:`voxsinter.measure.spheres.exact.exact_parts`); with the "qmc" source Brent's method runs in a bracket
-    about the lattice estimate. Targets are solved in increasing order, each bracketed from
-    below by the previous factor. The contact list is found once, with a skin
-    2 (s_max - 1) R_max covering the largest factor, and filtered per target.
+    :func:`voxsinter.measure.spheres.exact.exact_parts`); with the "qmc" source Brent's method
+    runs in a bracket about the lattice estimate. Targets are solved in increasing order, each
+    bracketed from below by the previous factor. The contact list is found once, with a skin
+    2 (s_max - 1) R_max covering the largest factor, and filtered per target
+    (:meth:`voxsinter.Contacts.touching`).
 
     Mass conserving: x_i(e) = c + (x_i - c)(1 - e) with c the RVE centre; the radii solve
     V_i(R; x(e)) = V_i(R0; x(0)) for every particle by Newton's method on the sparse Jacobian
@@ -522,38 +389,31 @@ def sinter_isotropic(
     Examples
     --------
     >>> from voxsinter.core.reference import simple_cubic
-    >>> out = sinter_isotropic(simple_cubic(0.45), scale=[1.0, 1.2], vv_method="lattice")
+    >>> out = sinter_isotropic(simple_cubic(0.45), scale=[1.0, 1.2], sphere_method="lattice")
     >>> [round(float(c.radii[0]), 6) for c in out]
     [0.45, 0.54]
     """
     _check_compact(compact)
-    method = choice(method, "method", _METHODS)
-    vv_method = choice(vv_method, "vv_method", _VV_METHODS)
+    model = choice(model, "model", _MODELS)
+    sphere_method = choice(sphere_method, "sphere_method", _SPHERE_METHODS)
     triple = choice(triple, "triple", _TRIPLE)
     tol = as_float(tol, "tol", min_value=0.0, max_value=0.01, min_inclusive=False)
     named = (("vv", vv), ("scale", scale), ("shrinkage", shrinkage))
     given = [k for k, v in named if v is not None]
     if len(given) != 1:
         raise ValueError(
-            "give exactly one of vv, scale (radius_growth) or shrinkage (mass_conserving); "
-            f"got {given or 'none'}"
+            "give exactly one of vv, scale (model='isotropic') or shrinkage "
+            f"(model='mass_conserving'); got {given or 'none'}"
         )
-    if scale is not None and method != "radius_growth":
-        raise ValueError("scale applies to method='radius_growth'; use vv or shrinkage")
-    if shrinkage is not None and method != "mass_conserving":
-        raise ValueError("shrinkage applies to method='mass_conserving'; use vv or scale")
+    if scale is not None and model != "isotropic":
+        raise ValueError("scale applies to model='isotropic'; use vv or shrinkage")
+    if shrinkage is not None and model != "mass_conserving":
+        raise ValueError("shrinkage applies to model='mass_conserving'; use vv or scale")
     if vv is not None:
         _check_vv_range(_targets(vv, "vv"))
-    source = _resolve_vv_method(vv_method)
-    if triple == "auto":
-        triple = "exact" if _exact_parts_function() is not None else "warn"
-    elif triple == "exact" and _exact_parts_function() is None:
-        raise ValueError(
-            "triple='exact' needs voxsinter.measure.spheres.exact.exact_parts; use 'warn' or 'raise'"
-        )
-    if method == "radius_growth":
-        return _radius_growth(compact, vv, scale, tol, source, progress)
-    return _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress)
+    if model == "isotropic":
+        return _radius_growth(compact, vv, scale, tol, sphere_method, progress)
+    return _mass_conserving(compact, vv, shrinkage, tol, sphere_method, triple, progress)
 
 
 def _check_vv_range(targets: np.ndarray) -> None:
@@ -587,7 +447,7 @@ def _radius_growth(compact, vv, scale, tol, source, progress):
     need_lattice = source == "lattice" or vv is not None
     if need_lattice:
         m = _LATTICE_M if source == "lattice" else _BRACKET_M
-        lat = _Lattice(compact.centers, compact.rve, m)
+        lat = CoveringLattice(compact.centers, compact.rve, m)
         # covering thresholds s*(p) = min_i |p - x_i| / R_i, exact up to the cap
         ratio = lat.ratio(r0, cap)
     green = _measure_vv(compact, source) if source != "lattice" else None
@@ -610,7 +470,6 @@ def _radius_growth(compact, vv, scale, tol, source, progress):
         r = r0 * s
         return compact.replace(radii=r, box=_fit_box(compact.box, r))
 
-    exact_parts = _exact_parts_function() if source == "exact" else None
     wvol = float(np.prod(compact.rve[1] - compact.rve[0]))
 
     def f_vv(s):
@@ -634,7 +493,7 @@ def _radius_growth(compact, vv, scale, tol, source, progress):
             scales[k] = t
             reached[k] = f_vv(t)
             continue
-        if exact_parts is not None:
+        if source == "exact":
             s, v = _newton_scale(t, s_prev, vv_lattice, f_vv_slope, tol)
         else:
             s = _solve_scale(t, s_prev, vv_lattice, f_vv, tol, lat.n_points, source)
@@ -652,15 +511,14 @@ def _radius_growth(compact, vv, scale, tol, source, progress):
     for k in range(len(targets)):
         s = float(scales[k])
         c = make(s)
-        sub = _sub_contacts(contacts, c.radii)
+        sub = contacts.touching(c.radii)
         record = {
             "model": "isotropic",
-            "method": "radius_growth",
             "step": int(k),
             "scale": s,
             "target_vv": float(targets[k]) if vv is not None else None,
             "vv": float(reached[k]),
-            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{lat.m}",
+            "vv_method": source if source != "lattice" else _lattice_name(lat),
             "green_vv": float(green),
             "n_contacts": int(np.count_nonzero(sub.geometry.overlapping)),
         }
@@ -755,10 +613,10 @@ def _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress):
     r0 = compact.radii
     centre = compact.rve.mean(axis=0)
     exact = triple == "exact"
-    v0 = _exact_own(x0, r0)[0] if exact else own_volumes(x0, r0)
+    v0 = _exact_own(x0, r0)[0] if exact else _pairwise_own(x0, r0)
     if np.any(v0 <= 0):
         raise ValueError("the green compact has a particle with no own volume (swallowed)")
-    lat = _Lattice(x0, compact.rve, _LATTICE_M) if source == "lattice" else None
+    lat = CoveringLattice(x0, compact.rve, _LATTICE_M) if source == "lattice" else None
     cache: dict[float, tuple[np.ndarray, Contacts]] = {}
     last = {"r": r0.copy()}
 
@@ -841,13 +699,12 @@ def _mass_conserving(compact, vv, shrinkage, tol, source, triple, progress):
         reached = f_vv(e)
         over = pair_geometry(r[cont.i], r[cont.j], cont.dist).overlapping
         record = {
-            "model": "isotropic",
-            "method": "mass_conserving",
+            "model": "mass_conserving",
             "step": int(k),
             "shrinkage": float(e),
             "target_vv": t if vv is not None else None,
             "vv": float(reached),
-            "vv_method": source if source != "lattice" else f"lattice-sobol-2^{lat.m}",
+            "vv_method": source if source != "lattice" else _lattice_name(lat),
             "green_vv": float(green),
             "n_contacts": int(np.count_nonzero(over)),
             "triple_overlaps": n_bad,

@@ -55,10 +55,11 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import importlib.util
-import json
+import math
+import os
 import time
 import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -66,14 +67,16 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from voxsinter.core import checkpoint as ckpt
+from voxsinter.core import defaults
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import find_contacts
 from voxsinter.core.errors import LPRBoundaryWarning, LPRSolveError
-from voxsinter.core.geometry import pair_geometry
+from voxsinter.core.geometry import own_volumes, pair_geometry
 from voxsinter.core.measures import Measures
-from voxsinter.core.npz import json_default, read_json, read_npz, write_npz
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_float, as_int, as_rng, choice
+from voxsinter.measure.spheres.sampling import sphere_measures
 from voxsinter.sintering._lpr_assembly import (
     SolveInfo,
     SolverCache,
@@ -104,10 +107,16 @@ CHECKPOINT_VERSION = 1
 _MUTABLE_SETTINGS = ("until_vv", "max_steps", "progress", "record_every")
 _MUTABLE_PROBLEM = ("solver", "tol")  # e.g. to get past a failed solve
 _V0_NAMES = ("constant", "size", "strain")
+_SPHERE_METHODS = ("exact", "qmc", "mc")
+_WHAT = "LPR checkpoint"
 
 
 # The compact's outer surface on each side: this quantile of the spheres' extents on that side.
 _SURFACE_QUANTILE = 0.01
+
+#: A free sintering velocity given as a function: V0(R_i, R_j, CDIST) -> (m,) array, one per
+#: contact.
+V0Function = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True, slots=True)
@@ -181,6 +190,9 @@ class LPRState:
     shrinkage : float
         Linear shrinkage 1 - L / L_0, L the RMS distance of the particle centres from the fixed
         particle (exactly 1 - s for a uniform contraction by s about it).
+    scale : float
+        nan: LPR has no common radius factor (the attribute is there so that the states of
+        every sintering model read alike).
     solve : SolveInfo or None
         Diagnostics of the velocity solve that moved the compact here (None for step 0).
     n_contacts : int
@@ -203,6 +215,11 @@ class LPRState:
     contacts_seconds: float = 0.0
     assembly_seconds: float = 0.0
     rebuilt: bool = False
+
+    @property
+    def scale(self) -> float:
+        """nan: LPR has no common radius factor (as the isotropic model's ``scale``)."""
+        return math.nan
 
 
 # ----------------------------------------------------------------------------------------------
@@ -388,14 +405,14 @@ def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t):
 def lpr_velocities(
     compact: Compact,
     *,
-    mu_n=0.1,
-    mu_t=0.01,
-    v0="size",
-    rate=1.0,
-    weight="area",
-    solver="auto",
-    tol=None,
-    spin_drag=1e-8,
+    mu_n: float = defaults.LPR_MU_N,
+    mu_t: float = defaults.LPR_MU_T,
+    v0: str | V0Function = defaults.LPR_V0,
+    rate: float = 1.0,
+    weight: str = "area",
+    solver: str = defaults.LPR_SOLVER,
+    tol: float | None = None,
+    spin_drag: float = 1e-8,
 ) -> LPRVelocities:
     """Solve the LPR equilibrium velocities of a compact once (no time stepping).
 
@@ -474,71 +491,15 @@ def lpr_velocities(
 # ----------------------------------------------------------------------------------------------
 
 
-def _measure_method(requested: str) -> str:
-    if requested != "auto":
-        return requested
-    if importlib.util.find_spec("voxsinter.measure.spheres.sampling") is None:
-        return "fallback"
-    if importlib.util.find_spec("voxsinter.measure.spheres.exact") is not None:
-        return "exact"
-    return "qmc"
-
-
-def _fallback_vv(compact: Compact, n_points: int, rng) -> Measures:
-    """V_V^S by scrambled Sobol points in the RVE (used only when voxsinter.measure.spheres.sampling is absent)."""
-    from scipy.spatial import cKDTree
-    from scipy.stats import qmc
-
-    lo, hi = compact.rve
-    m = int(2 ** np.ceil(np.log2(max(n_points, 2))))
-    pts = lo + (hi - lo) * qmc.Sobol(3, scramble=True, seed=rng).random(m)
-    inside = np.zeros(m, dtype=bool)
-    if compact.n:
-        tree = cKDTree(compact.centers)
-        ptree = cKDTree(pts)
-        dm = ptree.sparse_distance_matrix(tree, float(compact.radii.max()), output_type="ndarray")
-        hit = dm["v"] < compact.radii[dm["j"]]
-        inside[dm["i"][hit]] = True
-    p = inside.mean()
-    return Measures(
-        vv=float(p),
-        sv_ss=np.nan,
-        sv_sv=np.nan,
-        vv_err=float(np.sqrt(p * (1 - p) / m)),
-        method="qmc-vv",
-        n_points=m,
-    )
-
-
-def _measure(compact: Compact, method: str, n_points: int, rng) -> Measures:
-    if method == "fallback":
-        return _fallback_vv(compact, n_points, rng)
-    from voxsinter.measure.spheres.sampling import sphere_measures
-
-    if method == "exact":
+def _measure(compact: Compact, sphere_method: str, n_points: int, rng) -> Measures:
+    if sphere_method == "exact":
         return sphere_measures(compact, method="exact")
-    return sphere_measures(compact, method=method, n_points=n_points, rng=rng)
+    return sphere_measures(compact, method=sphere_method, n_points=n_points, rng=rng)
 
 
 # ----------------------------------------------------------------------------------------------
 # volume-conserving radii
 # ----------------------------------------------------------------------------------------------
-
-
-def own_volumes(radii, i, j, dist) -> np.ndarray:
-    """(n,) volume of each ball minus its caps beyond the radical planes of its contacts.
-
-    Notes
-    -----
-    V_i = 4/3 pi R_i^3 - sum_j pi h_i^2 (3 R_i - h_i) / 3 with h_i = R_i - d_ij over the pairs
-    with a proper contact disc; regions shared by three or more balls are not corrected for.
-    """
-    geom = pair_geometry(radii[i], radii[j], dist)
-    ov = geom.overlapping
-    n = len(radii)
-    caps = np.bincount(i[ov], weights=geom.cap_volume_i[ov], minlength=n)
-    caps += np.bincount(j[ov], weights=geom.cap_volume_j[ov], minlength=n)
-    return 4.0 / 3.0 * np.pi * radii**3 - caps
 
 
 def _conserve_radii(radii, i, j, dist, target, *, iters=50, rtol=1e-12):
@@ -548,9 +509,7 @@ def _conserve_radii(radii, i, j, dist, target, *, iters=50, rtol=1e-12):
     for _ in range(iters):
         geom = pair_geometry(r[i], r[j], dist)
         ov = geom.overlapping
-        vol = 4.0 / 3.0 * np.pi * r**3
-        vol -= np.bincount(i[ov], weights=geom.cap_volume_i[ov], minlength=n)
-        vol -= np.bincount(j[ov], weights=geom.cap_volume_j[ov], minlength=n)
+        vol = own_volumes(r, i[ov], j[ov], dist[ov])
         err = target - vol
         if np.max(np.abs(err) / target) < rtol:
             break
@@ -581,7 +540,7 @@ class _Settings:
     max_move: float
     skin: float
     conserve_volume: bool
-    measure: str
+    sphere_method: str
     n_points: int
     record_every: int
     progress: bool
@@ -608,8 +567,8 @@ class LPRRun:
         The :class:`LPRSolveError` that stopped the run, if any.
     velocities : (n, 6) ndarray or None
         Velocities of the last solve (the warm start of the next one).
-    measure_method : str
-        How V_V^S is measured ("exact", "qmc" or "qmc-vv" when voxsinter.measure.spheres.sampling is absent).
+    sphere_method : str
+        How the measures of every state are computed ("exact", "qmc" or "mc").
     """
 
     def __init__(
@@ -617,18 +576,18 @@ class LPRRun:
         compact: Compact,
         problem: _Problem,
         settings: _Settings,
-        rng,
+        rng: np.random.Generator,
         *,
-        checkpoint=None,
-        checkpoint_every=300.0,
-    ):
+        checkpoint: str | os.PathLike | None = None,
+        checkpoint_every: float = defaults.CHECKPOINT_SECONDS,
+    ) -> None:
         self._prob = problem
         self._set = settings
         self._rng = rng
         self.status = "running"
         self.error = None
         self.velocities = None
-        self.measure_method = _measure_method(settings.measure)
+        self.sphere_method = settings.sphere_method
         self._cache = SolverCache()
         self._pairs = None
         self._ref = None  # centres / radii at the last contact rebuild
@@ -639,7 +598,9 @@ class LPRRun:
         self._n = n
         self._green_digest = _digest(compact)
         c = find_contacts(compact.centers, compact.radii)
-        self._target = own_volumes(compact.radii, c.i, c.j, c.dist) if n else np.zeros(0)
+        # own volumes cut by LPR's contacts (pairs with a contact disc) only
+        ov = c.overlapping
+        self._target = own_volumes(compact.radii, c.i[ov], c.j[ov], c.dist[ov])
         r2 = np.sum((compact.centers - problem.center) ** 2, axis=1)
         self._fixed = int(np.argmin(r2)) if n else -1
         self._L0 = self._rms(compact.centers)
@@ -654,8 +615,7 @@ class LPRRun:
 
     def _set_checkpoint(self, path, every):
         self._checkpoint = None if path is None else Path(path)
-        self._checkpoint_every = as_float(every, "checkpoint_every", min_value=0.0)
-        self._last_save = time.monotonic()
+        self._clock = ckpt.SaveClock(every)
         if self._checkpoint is not None:
             self._prob.describe()  # a callable v0 is refused before the first step
 
@@ -676,7 +636,7 @@ class LPRRun:
         return float(min(np.min(compact.rve[0] - lo), np.min(hi - compact.rve[1])))
 
     def _record_state(self, compact, dt, info, ncont, tc, ta, rebuilt):
-        meas = _measure(compact, self.measure_method, self._set.n_points, self._rng)
+        meas = _measure(compact, self.sphere_method, self._set.n_points, self._rng)
         shrink = 1.0 - self._rms(compact.centers) / self._L0 if self._L0 > 0 else 0.0
         return LPRState(
             compact=compact,
@@ -792,7 +752,7 @@ class LPRRun:
             self.history.append(_history_row(state))
         if self._checkpoint is not None:
             ending = self.status != "running" or self._limit_reached()
-            if ending or time.monotonic() - self._last_save >= self._checkpoint_every:
+            if ending or self._clock.due():
                 self.save_checkpoint(self._checkpoint)
         return state
 
@@ -800,7 +760,7 @@ class LPRRun:
         return self._current.vv >= self._set.until_vv or self._step >= self._set.max_steps
 
     # -- checkpoints -----------------------------------------------------------------------
-    def save_checkpoint(self, path) -> Path:
+    def save_checkpoint(self, path: str | os.PathLike) -> Path:
         """Write everything needed to continue this run to an ``.npz`` file (atomically).
 
         :func:`sinter_lpr` with ``checkpoint=path, resume=True`` continues from it and reaches
@@ -845,39 +805,42 @@ class LPRRun:
             "ref_centers": empty if self._ref is None else self._ref[0],
             "ref_radii": empty if self._ref is None else self._ref[1],
         }
-        text = json.dumps(meta, default=json_default, allow_nan=True)
-        write_npz(
+        ckpt.save_checkpoint(
             path,
             CHECKPOINT_FORMAT,
             CHECKPOINT_VERSION,
-            meta=np.str_(text),
+            meta,
             has_velocities=np.bool_(self.velocities is not None),
             has_pairs=np.bool_(self._pairs is not None),
             **arrays,
         )
-        self._last_save = time.monotonic()
+        self._clock.saved()
         return path
 
     @classmethod
     def _from_checkpoint(cls, path, green, problem, settings, rng, every):
         meta, arr = _read_checkpoint(path)
-        if meta["green_digest"] != _digest(green):
-            raise ValueError(f"checkpoint {path} was written by a run of another green compact")
-        mine = json.loads(json.dumps(problem.describe()))
-        theirs = dict(meta["problem"])
-        for k in _MUTABLE_PROBLEM:
-            mine.pop(k), theirs.pop(k)
-        if theirs != mine:
-            raise ValueError(
-                f"checkpoint {path} was written with other LPR parameters: "
-                f"{meta['problem']} (this call: {problem.describe()})"
-            )
-        mine = _settings_dict(settings)
-        for k, v in meta["settings"].items():
-            if k not in _MUTABLE_SETTINGS and mine.get(k) != v:
-                raise ValueError(
-                    f"checkpoint {path} was written with {k}={v!r}; this call has {mine.get(k)!r}"
-                )
+        ckpt.check_request(
+            path,
+            {"green_digest": meta["green_digest"]},
+            {"green_digest": _digest(green)},
+            context="by a run of ",
+            labels={"green_digest": "green compact"},
+        )
+        ckpt.check_request(
+            path,
+            meta["problem"],
+            problem.describe(),
+            context="with other LPR parameters: ",
+            ignore=_MUTABLE_PROBLEM,
+        )
+        ckpt.check_request(
+            path,
+            _saved_settings(meta["settings"]),
+            _settings_dict(settings),
+            context="with other LPR settings: ",
+            ignore=_MUTABLE_SETTINGS,
+        )
         # everything that follows from the green compact is derived again, as in a new run
         run = cls(green, problem, settings, rng, checkpoint=path, checkpoint_every=every)
         rng.bit_generator.state = meta["rng"]
@@ -915,7 +878,7 @@ class LPRRun:
         grow = float(np.max(r - r0)) if len(r) else 0.0
         return 2.0 * (disp + max(grow, 0.0)) > self._set.skin
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[LPRState]:
         yield from list(self.states)
         if self._done():
             return
@@ -941,7 +904,7 @@ class LPRRun:
             pass
         return self
 
-    def resume(self, *, until_vv=None, max_steps=None) -> LPRRun:
+    def resume(self, *, until_vv: float | None = None, max_steps: int | None = None) -> LPRRun:
         """Continue a stopped run with new limits (``max_steps`` counts from step 0).
 
         A run stopped by an error restarts from its last good state (the failed step is retried,
@@ -956,7 +919,7 @@ class LPRRun:
             self.error = None
         return self.run()
 
-    def set_solver(self, solver: str, *, tol=None) -> None:
+    def set_solver(self, solver: str, *, tol: float | None = None) -> None:
         """Change the solver (and tolerance) for the following steps."""
         self._prob.solver = choice(solver, "solver", _SOLVERS)
         if self._prob.solver == "pardiso":
@@ -970,6 +933,16 @@ class LPRRun:
 
 def _settings_dict(settings: _Settings) -> dict:
     return {k: v for k, v in dataclasses.asdict(settings).items() if k != "extra"}
+
+
+def _saved_settings(saved: dict) -> dict:
+    """A checkpoint's settings in today's names: files written before the rename of
+    ``measure`` to ``sphere_method`` say ``measure``, and its "auto" was "exact"."""
+    out = dict(saved)
+    if "measure" in out and "sphere_method" not in out:
+        old = out.pop("measure")
+        out["sphere_method"] = "exact" if old == "auto" else old
+    return out
 
 
 def _digest(compact: Compact) -> str:
@@ -990,44 +963,43 @@ def _history_row(state: LPRState) -> dict:
     }
 
 
-def _read_checkpoint(path):
+def _read_checkpoint(path) -> tuple[dict, dict]:
     """(meta, arrays) of an LPR checkpoint; refuses other, newer or corrupt files."""
-    arrays = read_npz(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "LPR checkpoint")
+    meta, arrays = ckpt.load_checkpoint(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, _WHAT)
     try:
-        meta = read_json(path, arrays.pop("meta"), "LPR checkpoint")
         for k in ("pairs_i", "pairs_j"):
             arrays[k] = arrays[k].astype(np.int64)
     except KeyError as exc:
-        raise ValueError(f"{path} is not a readable voxsinter LPR checkpoint file: {exc}") from None
+        raise ValueError(f"{path} is not a readable voxsinter {_WHAT} file: {exc}") from None
     return meta, arrays
 
 
 def sinter_lpr(
     compact: Compact,
     *,
-    mu_n=0.1,
-    mu_t=0.01,
-    v0="size",
-    rate=1.0,
-    weight="area",
-    until_vv=0.95,
-    max_steps=10_000,
-    dt=None,
-    max_move=0.01,
-    skin=None,
-    conserve_volume=False,
-    solver="auto",
-    tol=None,
-    spin_drag=1e-8,
-    measure="auto",
-    n_points=2**16,
-    record_every=1,
-    lazy=False,
-    rng=None,
-    progress=False,
-    checkpoint=None,
-    checkpoint_every=300.0,
-    resume=False,
+    mu_n: float = defaults.LPR_MU_N,
+    mu_t: float = defaults.LPR_MU_T,
+    v0: str | V0Function = defaults.LPR_V0,
+    rate: float = 1.0,
+    weight: str = "area",
+    until_vv: float = defaults.LPR_UNTIL_VV,
+    max_steps: int = defaults.LPR_MAX_STEPS,
+    dt: float | None = None,
+    max_move: float = defaults.LPR_MAX_MOVE,
+    skin: float | None = None,
+    conserve_volume: bool = False,
+    solver: str = defaults.LPR_SOLVER,
+    tol: float | None = None,
+    spin_drag: float = 1e-8,
+    sphere_method: str = defaults.SPHERE_METHOD,
+    n_points: int = 2**16,
+    record_every: int = 1,
+    lazy: bool = False,
+    rng: np.random.Generator | int | None = None,
+    progress: bool = False,
+    checkpoint: str | os.PathLike | None = None,
+    checkpoint_every: float = defaults.CHECKPOINT_SECONDS,
+    resume: bool = False,
 ) -> LPRRun:
     """Sinter a compact by Local Particle Rearrangement (viscous contacts, explicit steps).
 
@@ -1044,9 +1016,9 @@ def sinter_lpr(
     weight : {"area", "none"}
         Contact weights: contact area or 1.
     until_vv : float
-        Stop once V_V^S in the RVE reaches this value.
+        Stop once V_V^S in the RVE reaches this value (default 0.95).
     max_steps : int
-        Stop after this many steps.
+        Stop after this many steps (default 100,000).
     dt : float, optional
         Upper bound of the time step; by default only ``max_move`` sets it.
     max_move : float
@@ -1057,7 +1029,8 @@ def sinter_lpr(
         exceeds it, so pairs approaching from up to ``skin`` apart join as they touch.
     conserve_volume : bool
         After each move, grow every radius so that its own volume (ball minus caps beyond its
-        radical planes, :func:`own_volumes`) stays at its green value.
+        radical planes of its contacts, :func:`voxsinter.core.geometry.own_volumes`) stays at its
+        green value.
     solver : {"auto", "direct", "pardiso", "superlu", "cg", "amg"}
         Linear solver (see :func:`lpr_velocities`); CG and AMG start from the previous step's
         velocities, and AMG keeps its hierarchy while it still converges fast. (Reusing an old
@@ -1067,11 +1040,12 @@ def sinter_lpr(
         Required relative residual of every solve (default: see :func:`lpr_velocities`).
     spin_drag : float
         Relative rotational drag fixing the mechanisms (module docstring).
-    measure : {"auto", "exact", "qmc", "mc"}
-        How V_V^S is measured with ``vs.sphere_measures``; "auto" picks "exact" when
-        voxsinter.measure.spheres.exact is installed, else "qmc" (chosen when the run is made).
+    sphere_method : {"exact", "qmc", "mc"}
+        How V_V^S and the other measures of every state are computed by
+        :func:`voxsinter.sphere_measures`: exact geometry (default, deterministic) or sampled
+        with ``n_points`` points from ``rng`` ("qmc", "mc").
     n_points : int
-        Points for the "qmc" / "mc" measures.
+        Points for the "qmc" / "mc" measures (they need >= 1000).
     record_every : int
         Keep every k-th state in ``run.states`` (the first and last are always kept).
     lazy : bool
@@ -1084,7 +1058,7 @@ def sinter_lpr(
         Write the run's whole state to this ``.npz`` file (atomically) every
         ``checkpoint_every`` seconds of wall time and when the run stops.
     checkpoint_every : float
-        Seconds between checkpoints (0: after every step).
+        Seconds between checkpoints (0: after every step; default 120).
     resume : bool
         Continue from ``checkpoint`` if that file exists (else start from green). The compact and
         every parameter but ``until_vv``, ``max_steps``, ``record_every``, ``progress``,
@@ -1116,7 +1090,7 @@ def sinter_lpr(
     >>> g = np.arange(3) * 0.18 + 0.42
     >>> x = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
     >>> run = vs.sinter_lpr(vs.Compact(x, np.full(27, 0.1)), until_vv=1.0, max_steps=3,
-    ...                     measure="qmc", n_points=1024, rng=0)
+    ...                     sphere_method="qmc", n_points=1024, rng=0)
     >>> run.status, len(run.states), run.last.step
     ('max_steps', 4, 3)
     >>> bool(run.last.shrinkage > 0)
@@ -1144,7 +1118,7 @@ def sinter_lpr(
         max_move=as_float(max_move, "max_move", min_value=0.0, max_value=1.0, min_inclusive=False),
         skin=as_float(skin, "skin", min_value=0.0),
         conserve_volume=bool(conserve_volume),
-        measure=choice(measure, "measure", ("auto", "exact", "qmc", "mc")),
+        sphere_method=choice(sphere_method, "sphere_method", _SPHERE_METHODS),
         n_points=as_int(n_points, "n_points", min_value=1),
         record_every=as_int(record_every, "record_every", min_value=1),
         progress=bool(progress),

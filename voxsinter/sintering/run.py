@@ -19,9 +19,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from voxsinter.core.compact import Compact
+from voxsinter.core.errors import TargetNotReached
 from voxsinter.core.validation import as_float_array, choice
 
-__all__ = ["MODELS", "SinterState", "TargetNotReached", "sinter"]
+__all__ = ["MODELS", "SinterState", "sinter"]
 
 #: The sintering models :func:`sinter` runs.
 MODELS = ("isotropic", "mass_conserving", "lpr")
@@ -60,23 +61,6 @@ class SinterState:
     scale: float = _NAN
     shrinkage: float = _NAN
     time: float = _NAN
-
-
-class TargetNotReached(RuntimeError):
-    """A sintering run stopped before it reached a V_V^S target.
-
-    Attributes
-    ----------
-    target_vv : float
-        The first target not reached.
-    status : str
-        Why the run stopped (the LPR run's ``status``: "max_steps", "boundary", "stalled", ...).
-    """
-
-    def __init__(self, message: str, *, target_vv: float, status: str):
-        super().__init__(message)
-        self.target_vv = target_vv
-        self.status = status
 
 
 def sinter(

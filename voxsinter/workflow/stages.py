@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from voxsinter.core.compact import Compact
-from voxsinter.sintering.run import SinterState, TargetNotReached, sinter
+from voxsinter.core.errors import TargetNotReached
+from voxsinter.sintering.run import SinterState, sinter
 from voxsinter.workflow.results_folder import ResultsFolder, Timer
 
 __all__ = ["Step", "make_green", "plan_steps", "step_states"]

@@ -11,6 +11,7 @@ closed-form pieces (kernels in :mod:`voxsinter.measure.spheres._exact_kernels`).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import find_contacts
@@ -71,7 +72,9 @@ def _prepare(compact: Compact, window):
     )
 
 
-def exact_parts(compact: Compact, window=None, *, progress: bool = False):
+def exact_parts(
+    compact: Compact, window: float | ArrayLike | None = None, *, progress: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-particle exact pieces: solid volume, free surface and grain-boundary area in a window.
 
     Parameters
@@ -140,7 +143,9 @@ def exact_parts(compact: Compact, window=None, *, progress: bool = False):
     return vol, area, bnd
 
 
-def exact_measures(compact: Compact, window=None, *, progress: bool = False) -> Measures:
+def exact_measures(
+    compact: Compact, window: float | ArrayLike | None = None, *, progress: bool = False
+) -> Measures:
     """Exact V_V^S, S_V^SS and S_V^SV of a sphere compact in a window (no sampling error).
 
     Parameters

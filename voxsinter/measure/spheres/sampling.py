@@ -9,7 +9,7 @@ The yardstick for every image measurement. Three estimators, each a fraction of 
   and not claimed by a third sphere (power distance smaller than that of the pair).
 
 ``method="mc"`` feeds the kernels pseudo-random points, ``"qmc"`` scrambled Sobol points, and
-``"exact"`` hands over to :func:`voxsinter.measure.spheres.exact.exact_measures`.
+``"exact"`` (the default) hands over to :func:`voxsinter.measure.spheres.exact.exact_measures`.
 """
 
 from __future__ import annotations
@@ -18,13 +18,16 @@ import math
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from voxsinter.core import defaults
 from voxsinter.core.compact import Compact
 from voxsinter.core.contacts import find_contacts
 from voxsinter.core.measures import Measures
 from voxsinter.core.progress import progress_bar
 from voxsinter.core.validation import as_int, as_rng, as_window, choice
 from voxsinter.measure.spheres import _sampling_kernels as _k
+from voxsinter.measure.spheres.exact import exact_measures
 
 __all__ = ["sphere_measures"]
 
@@ -42,10 +45,10 @@ def sphere_measures(
     compact: Compact,
     /,
     *,
-    window=None,
-    method: str = "mc",
-    n_points: int = 10**6,
-    rng=None,
+    window: float | ArrayLike | None = None,
+    method: str = defaults.SPHERE_METHOD,
+    n_points: int = defaults.N_POINTS,
+    rng: np.random.Generator | int | None = None,
     progress: bool = False,
     n_scrambles: int = 16,
     volume: str = "auto",
@@ -59,11 +62,13 @@ def sphere_measures(
     window : (2, 3) array_like, optional
         Measurement window ((x0, y0, z0), (x1, y1, z1)); default ``compact.rve``. It must lie
         inside ``compact.box``.
-    method : {"mc", "qmc", "exact"}
-        Pseudo-random points, scrambled Sobol points, or the exact deterministic values of
-        :func:`voxsinter.measure.spheres.exact.exact_measures`.
+    method : {"exact", "mc", "qmc"}
+        The exact deterministic values of :func:`voxsinter.measure.spheres.exact.exact_measures`
+        (default, ``voxsinter.core.defaults.SPHERE_METHOD``), pseudo-random points, or
+        scrambled Sobol points.
     n_points : int
-        Total point budget (>= 1000) shared by the three estimators (see Notes).
+        Total point budget (>= 1000) of "mc" and "qmc", shared by the three estimators (see
+        Notes); default ``voxsinter.core.defaults.N_POINTS`` (10^6).
     rng : numpy.random.Generator, int or None
         Source of all randomness (points, Sobol scrambles); same seed, same result.
     progress : bool
@@ -125,7 +130,7 @@ def sphere_measures(
     Examples
     --------
     >>> from voxsinter.core.reference import simple_cubic, simple_cubic_measures
-    >>> m = sphere_measures(simple_cubic(0.6), n_points=200_000, rng=0)
+    >>> m = sphere_measures(simple_cubic(0.6), method="mc", n_points=200_000, rng=0)
     >>> exact = simple_cubic_measures(0.6)
     >>> abs(m.vv - exact.vv) < 4 * m.vv_err, abs(m.sv_ss - exact.sv_ss) < 4 * m.sv_ss_err
     (True, True)
@@ -138,22 +143,16 @@ def sphere_measures(
     tol = _WALL_TOL * float(np.max(box[1] - box[0]))
     if np.any(w[0] < box[0] - tol) or np.any(w[1] > box[1] + tol):
         raise ValueError(f"window {w.tolist()} must lie inside the compact's box {box.tolist()}")
-    if method == "exact":
-        try:
-            from voxsinter.measure.spheres.exact import exact_measures
-        except ImportError as exc:
-            raise ValueError(
-                f"method='exact' is unavailable: voxsinter.measure.spheres.exact cannot be imported ({exc})"
-            ) from None
-        return exact_measures(compact, w, progress=bool(progress))
     n_points = as_int(n_points, "n_points", min_value=1000)
     n_scrambles = as_int(n_scrambles, "n_scrambles", min_value=2)
     volume = choice(volume, "volume", ("auto", "points", "lines"))
-    if volume == "auto":
-        volume = "points" if method == "mc" else "lines"
     gen = as_rng(rng)
     if not isinstance(progress, (bool, np.bool_)):
         raise TypeError(f"progress must be a bool, got {progress!r}")
+    if method == "exact":
+        return exact_measures(compact, w, progress=bool(progress))
+    if volume == "auto":
+        volume = "points" if method == "mc" else "lines"
 
     setup = _Setup(compact, w, lines=volume == "lines")
     if setup.empty:
