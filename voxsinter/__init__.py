@@ -1,7 +1,8 @@
 """voxsinter: virtual powder compacts, sintering, voxel stereology and exact sphere geometry.
 
 Public names are imported lazily (PEP 562) so that ``import voxsinter`` is fast and has no side
-effects; the first use of, say, ``vs.pack`` imports :mod:`voxsinter.packing.deposition` (and numba).
+effects; the first use of, say, ``vs.pack`` imports :mod:`voxsinter.packing.deposition` (and
+numba). ``__init__.pyi`` lists the same names for IDEs and type checkers.
 
 Examples
 --------
@@ -19,46 +20,65 @@ __version__ = "0.1.0"
 
 # public name -> module that defines it
 _API = {
-    "lognormal_radii": "voxsinter.core.sizes",
-    "fit_lognormal": "voxsinter.core.sizes",
+    # core: the compact, contacts, sizes, results, reference structures, errors
     "Compact": "voxsinter.core.compact",
-    "agglomerate": "voxsinter.core.compact",
-    "pack": "voxsinter.packing.deposition",
-    "packing_stats": "voxsinter.packing.deposition",
-    "PackingStats": "voxsinter.packing.deposition",
     "Contacts": "voxsinter.core.contacts",
     "find_contacts": "voxsinter.core.contacts",
+    "own_volumes": "voxsinter.core.geometry",
+    "pair_geometry": "voxsinter.core.geometry",
+    "PairGeometry": "voxsinter.core.geometry",
+    "lognormal_radii": "voxsinter.core.sizes",
+    "fit_lognormal": "voxsinter.core.sizes",
     "Measures": "voxsinter.core.measures",
+    "ResultsTable": "voxsinter.core.results",
+    "simple_cubic": "voxsinter.core.reference",
+    "simple_cubic_measures": "voxsinter.core.reference",
+    "LPRBoundaryWarning": "voxsinter.core.errors",
+    "LPRSolveError": "voxsinter.core.errors",
+    "SceneError": "voxsinter.core.errors",
+    "TargetNotReached": "voxsinter.core.errors",
+    "TripleOverlapWarning": "voxsinter.core.errors",
+    "UnderResolvedWarning": "voxsinter.core.errors",
+    # measure: sphere geometry and images
     "sphere_measures": "voxsinter.measure.spheres.sampling",
+    "exact_measures": "voxsinter.measure.spheres.exact",
     "voxelize": "voxsinter.measure.image.render",
     "voxel_spacing": "voxsinter.measure.image.render",
     "image_measures": "voxsinter.measure.image.stereology",
     "section_measures": "voxsinter.measure.image.stereology",
-    "write_tiff": "voxsinter.measure.image.io",
-    "read_tiff": "voxsinter.measure.image.io",
-    "read_micrograph": "voxsinter.measure.image.io",
-    "to_porespy": "voxsinter.measure.image.io",
-    "from_porespy": "voxsinter.measure.image.io",
-    "sinter_isotropic": "voxsinter.sintering.isotropic",
-    "densification_curve": "voxsinter.sintering.curve",
-    "DensificationCurve": "voxsinter.sintering.curve",
-    "sinter_lpr": "voxsinter.sintering.lpr",
-    "LPRRun": "voxsinter.sintering.lpr",
-    "LPRState": "voxsinter.sintering.lpr",
-    "LPRSolveError": "voxsinter.sintering.lpr",
-    "lpr_velocities": "voxsinter.sintering.lpr",
     "tessellate": "voxsinter.measure.image.tessellation",
     "tessellate_sections": "voxsinter.measure.image.tessellation",
     "saf_ca_map": "voxsinter.measure.image.tessellation",
     "peak_path": "voxsinter.measure.image.tessellation",
     "CellTable": "voxsinter.measure.image.tessellation",
-    "PeakPath": "voxsinter.measure.image.tessellation",
-    "UnderResolvedWarning": "voxsinter.measure.image.stereology",
     "SafCaMap": "voxsinter.measure.image.tessellation",
+    "PeakPath": "voxsinter.measure.image.tessellation",
+    "write_tiff": "voxsinter.measure.image.io",
+    "read_tiff": "voxsinter.measure.image.io",
+    "read_micrograph": "voxsinter.measure.image.io",
+    "to_porespy": "voxsinter.measure.image.io",
+    "from_porespy": "voxsinter.measure.image.io",
     "write_zarr": "voxsinter.measure.image.chunked",
     "read_zarr": "voxsinter.measure.image.chunked",
+    # packing
+    "pack": "voxsinter.packing.deposition",
+    "packing_stats": "voxsinter.packing.stats",
+    "PackingStats": "voxsinter.packing.stats",
+    "agglomerate": "voxsinter.packing.agglomerate",
+    # sintering
+    "sinter": "voxsinter.sintering.run",
+    "SinterState": "voxsinter.sintering.run",
+    "sinter_isotropic": "voxsinter.sintering.isotropic",
+    "sinter_lpr": "voxsinter.sintering.lpr",
+    "LPRRun": "voxsinter.sintering.lpr",
+    "LPRState": "voxsinter.sintering.lpr",
+    "lpr_velocities": "voxsinter.sintering.lpr",
+    "densification_curve": "voxsinter.sintering.curve",
+    "DensificationCurve": "voxsinter.sintering.curve",
+    # workflow
     "load_scene": "voxsinter.workflow.scene",
     "run_scene": "voxsinter.workflow.study",
+    "StudyResult": "voxsinter.workflow.study",
 }
 
 __all__ = sorted(_API)
