@@ -1,23 +1,37 @@
-"""Smoke test of the benchmark suite (tiny sizes) and unit tests of its helpers."""
+"""The benchmark suite as a package: its command line, its scripts' entry points, the summary
+of targets, the names of the result files, and (marked slow) tiny smoke runs of three scripts.
+
+Run from the repository root (``python -m pytest``), where ``benchmarks`` is importable.
+"""
 
 from __future__ import annotations
 
+import ast
 import csv
+import importlib
+import inspect
 import math
-import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from benchmarks._common import Run, default_out
+from benchmarks.bench_error_vs_time import pareto
+from benchmarks.bench_scaling import exponent
+from benchmarks.suite import discover, from_results, summarise
 
-from benchmarks.__main__ import discover, from_results, summarise  # noqa: E402
-from benchmarks.bench_error_vs_time import pareto  # noqa: E402
-from benchmarks.bench_scaling import exponent  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks"
+SCRIPTS = sorted(p.stem[len("bench_") :] for p in BENCH.glob("bench_*.py"))
+
+
+def _cli(*args, timeout=120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def _rows(path: Path) -> list[dict]:
@@ -29,46 +43,306 @@ def _num(x: str) -> float:
     return float(x) if x not in ("", None) else math.nan
 
 
+# ---- the package and its command line -------------------------------------------------------
+
+
+def test_discover_finds_every_script():
+    assert len(SCRIPTS) >= 13
+    assert discover() == SCRIPTS
+
+
+def test_suite_help_lists_every_script():
+    proc = _cli("-m", "benchmarks", "--help")
+    assert proc.returncode == 0, proc.stderr
+    listed = proc.stdout.split("scripts (NAME for --only", 1)[1]
+    names = re.findall(r"^  (\w+)  ", listed, flags=re.M)
+    assert names == SCRIPTS
+    for option in ("--quick", "--tiny", "--only", "--from-results", "--out", "--list"):
+        assert option in proc.stdout
+
+
+def test_suite_rejects_an_unknown_name():
+    proc = _cli("-m", "benchmarks", "--only", "no_such_bench", "--list")
+    assert proc.returncode == 2
+    assert "unknown benchmark(s) no_such_bench" in proc.stderr
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_script_exposes_run_and_main(name, capsys):
+    mod = importlib.import_module(f"benchmarks.bench_{name}")
+    params = list(inspect.signature(mod.run).parameters.values())
+    assert params[0].name == "ctx"
+    assert all(p.default is not inspect.Parameter.empty for p in params[1:])
+    main = inspect.signature(mod.main).parameters
+    assert list(main) == ["argv"] and main["argv"].default is None
+    with pytest.raises(SystemExit) as exc:  # main parses its argv, not the test runner's
+        mod.main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert f"python -m benchmarks.bench_{name}" in out
+    assert "--quick" in out and "--tiny" in out and "--out" in out
+
+
+def _top_level_work(path: Path) -> list[str]:
+    """Top-level statements of a module that do something when it is imported."""
+    tree = ast.parse(path.read_text())
+    bad = []
+    for k, node in enumerate(tree.body):
+        if isinstance(node, (ast.Import, ast.ImportFrom, ast.FunctionDef, ast.ClassDef)):
+            continue
+        if isinstance(node, (ast.Assign, ast.AnnAssign)):
+            continue  # constants (the calls in them build values: dict(), np.array())
+        if k == 0 and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            continue  # the docstring
+        if isinstance(node, ast.If) and "__name__" in ast.unparse(node.test):
+            continue
+        bad.append(f"{path.name}:{node.lineno}: {ast.unparse(node)[:60]}")
+    return bad
+
+
+def test_modules_do_no_work_at_import():
+    bad = [b for p in sorted(BENCH.glob("*.py")) for b in _top_level_work(p)]
+    assert not bad
+    # and importing every script loads none of the heavy machinery and writes nothing
+    code = (
+        "import sys, benchmarks.suite as s\n"
+        "for n in s.discover(): __import__('benchmarks.bench_' + n)\n"
+        "heavy = [m for m in ('numba', 'matplotlib.pyplot', 'voxsinter.packing.deposition',"
+        " 'voxsinter.sintering.lpr', 'scipy.sparse') if m in sys.modules]\n"
+        "print(heavy)"
+    )
+    before = set(BENCH.rglob("*"))
+    proc = _cli("-c", code)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+    new = [p for p in set(BENCH.rglob("*")) - before if "__pycache__" not in p.parts]
+    assert not new
+
+
+def _environment_and_path_uses(path: Path) -> list[str]:
+    """sys.path / sys.argv, environment reads (os.environ[...], os.environ.get, os.getenv) and
+    VOXSINTER_BENCH_* names in a module's code (code that a child process runs from a string is
+    not the module's own)."""
+
+    def dotted(node) -> str:
+        return ast.unparse(node) if isinstance(node, (ast.Attribute, ast.Name)) else ""
+
+    hits = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        what = ""
+        if isinstance(node, ast.Attribute) and dotted(node) in (
+            "sys.path",
+            "sys.argv",
+            "os.getenv",
+            "os.environ.get",
+            "os.environ.pop",
+        ):
+            what = dotted(node)
+        elif isinstance(node, ast.Subscript) and dotted(node.value) == "os.environ":
+            what = ast.unparse(node)
+        elif isinstance(node, ast.ImportFrom) and node.module == "os":
+            what = "from os import " + ", ".join(a.name for a in node.names)
+        elif isinstance(node, ast.Constant) and "VOXSINTER_BENCH" in str(node.value):
+            what = "VOXSINTER_BENCH_*"
+        if what:
+            hits.append(f"{path.name}:{node.lineno}: {what}")
+    return hits
+
+
+def test_no_sys_path_edits_or_environment_modes(tmp_path):
+    """Modes are arguments: no module edits sys.path, reads argv itself or reads the
+    environment (setting thread-count defaults and a child's environment is allowed)."""
+    hits = [h for p in sorted(BENCH.glob("*.py")) for h in _environment_and_path_uses(p)]
+    assert not hits
+    probe = tmp_path / "probe.py"  # the check catches what it is for
+    probe.write_text("import os, sys\nsys.path.insert(0, '.')\nQ = os.environ['VOXSINTER_BENCH']\n")
+    assert len(_environment_and_path_uses(probe)) == 3
+
+
+def _public_api_misuse(path: Path) -> list[str]:
+    """``vs.<name>(...)`` calls of a module that name no public function or a keyword the
+    function does not take."""
+    import voxsinter as vs
+
+    bad = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and isinstance(node.func.value, ast.Name)
+            and node.func.value.id == "vs"
+        ):
+            continue
+        where = f"{path.name}:{node.lineno}: vs.{node.func.attr}"
+        if node.func.attr not in vs.__all__:
+            bad.append(f"{where} is not public")
+            continue
+        params = inspect.signature(getattr(vs, node.func.attr)).parameters
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+            continue
+        bad += [f"{where}({k.arg}=)" for k in node.keywords if k.arg and k.arg not in params]
+    return bad
+
+
+def test_calls_of_the_public_api_use_its_keywords(tmp_path):
+    """The scripts call public functions with keywords they take (the package renames
+    keywords: this fails in a second, not after an hour of benchmarks)."""
+    assert not [b for p in sorted(BENCH.glob("*.py")) for b in _public_api_misuse(p)]
+    probe = tmp_path / "probe.py"  # the check catches what it is for
+    probe.write_text("import voxsinter as vs\nvs.sinter_lpr(c, no_such_keyword=1)\nvs.nope()\n")
+    assert len(_public_api_misuse(probe)) == 2
+
+
+# ---- modes and result files -----------------------------------------------------------------
+
+
+def test_run_names_files_by_script_and_mode(tmp_path):
+    assert Run("exact").out == BENCH / "results"
+    assert Run("exact", "quick").out == default_out("quick") == BENCH / "results" / "quick"
+    assert Run("exact", "tiny").quick and Run("exact", "tiny").tiny
+    assert not Run("exact", "quick").tiny and not Run("exact").quick
+    ctx = Run("exact", "quick", tmp_path / "out")
+    assert ctx.file("png", "mc_error") == tmp_path / "out" / "exact_mc_error.png"
+    assert (tmp_path / "out").is_dir()
+    path = ctx.write_csv([dict(name="a", value=1.0), dict(name="b", value=2.0, unit="s")])
+    assert path == tmp_path / "out" / "exact.csv"
+    assert path.read_text().splitlines() == ["name,value,unit", "a,1.0,", "b,2.0,s"]
+    with pytest.raises(ValueError, match="mode"):
+        Run("exact", "fast")
+
+
+@pytest.mark.parametrize("folder", ["results", "results/quick"])
+def test_committed_result_files_follow_the_naming_scheme(folder):
+    """Every committed result file is <script>[_<what>].csv|png|md (or summary.md), with the
+    same names in full and quick mode (the folder tells the mode)."""
+    d = BENCH / folder
+    files = sorted(p.name for p in d.iterdir() if p.is_file() and not p.name.startswith("."))
+    assert "summary.md" in files
+    pattern = re.compile(
+        rf"^({'|'.join(sorted(SCRIPTS, key=len, reverse=True))})(_[a-z0-9_]+)?\.(csv|png|md)$"
+    )
+    bad = [f for f in files if f != "summary.md" and not pattern.match(f)]
+    assert not bad
+    assert not [f for f in files if "_quick" in f]
+
+
+def test_every_script_has_committed_results_with_targets():
+    """The committed CSVs (summarised by ``python -m benchmarks --from-results``) cover every
+    script, and the rows that name a target carry a boolean pass mark."""
+    results, modes = from_results()
+    assert set(results) == set(SCRIPTS)
+    for name, rows in results.items():
+        assert modes[name] in ("full", "quick"), f"{name}: no committed results"
+        assert rows, name
+        for r in rows:
+            if "target" in r:
+                assert isinstance(r.get("passed"), bool), (name, r.get("name"))
+
+
+# ---- the summary ----------------------------------------------------------------------------
+
+
+def test_summarise_marks():
+    results = {
+        "alpha": [
+            dict(name="fast", value=1.5, unit="s", target="< 2 s", passed=True),
+            dict(name="slow", value=3.0, unit="s", target="< 2 s", passed=False),
+            dict(name="plain figure", value=0.25, unit="MiB"),
+            dict(name="detail only", value=7.0, unit="s", summary=False),
+        ],
+        "beta": "RuntimeError: boom",
+    }
+    text = summarise(results, "quick", {"alpha": 1.0, "beta": 2.0})
+    lines = text.splitlines()
+    assert "| alpha | fast | 1.5 | s | < 2 s | pass |" in lines
+    assert "| alpha | slow | 3 | s | < 2 s | FAIL |" in lines
+    assert "| beta | (failed to run) | RuntimeError: boom | | | FAIL |" in lines
+    assert "| alpha | plain figure | 0.25 | MiB |" in lines
+    assert "detail only" not in text
+    assert lines[0] == "# Benchmark summary (quick mode)"
+    assert "Wall time per script: alpha 1 s, beta 2 s" in lines
+
+
+def test_from_results_summarises_a_fabricated_folder(tmp_path):
+    """``--from-results --out DIR`` reads DIR/<name>.csv, else DIR/quick/<name>.csv, and marks
+    each target by its ``passed`` cell."""
+    (tmp_path / "quick").mkdir()
+    (tmp_path / "packing.csv").write_text(
+        "name,value,unit,target,passed,n\n"
+        "pack_time_n14301,1.9,s,20.0,True,14301\n"
+        "pack_time_n100000,200.0,s,180.0,False,100000\n"
+        "density_cv0,0.59,,,,14301\n"
+    )
+    (tmp_path / "voxels.csv").write_text("name,value,unit\nexact_vv,0.6,1\n")  # full mode wins
+    (tmp_path / "quick" / "voxels.csv").write_text(
+        "name,value,unit,target,passed\nvoxelize_128_bool_seconds,0.1,s,< 3 s,True\n"
+    )
+    (tmp_path / "quick" / "exact.csv").write_text(
+        "name,value,unit,target,passed\nexact time,9.5,s,< 5 s,False\n"
+    )
+    proc = _cli(
+        "-m", "benchmarks", "--from-results", "--out", str(tmp_path),
+        "--only", "packing", "voxels", "exact", "stress",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = (tmp_path / "summary.md").read_text().splitlines()
+    assert lines[0] == "# Benchmark summary (committed results)"
+    assert "| packing | pack_time_n14301 | 1.9 | s | 20.0 | pass |" in lines
+    assert "| packing | pack_time_n100000 | 200 | s | 180.0 | FAIL |" in lines
+    assert "| packing | density_cv0 | 0.59 |  |" in lines
+    assert "| voxels | exact_vv | 0.6 | 1 |" in lines
+    assert not any("voxelize_128" in ln for ln in lines)
+    assert "| exact | exact time | 9.5 | s | < 5 s | FAIL |" in lines
+    assert "| stress | (failed to run) | no results committed | | | FAIL |" in lines
+    assert (
+        "Mode of each script's committed CSV: packing full, voxels full, exact quick, stress none."
+        in lines
+    )
+
+
+# ---- helpers of single scripts --------------------------------------------------------------
+
+
+def test_pareto_front():
+    pts = [(1.0, 1.0), (2.0, 0.5), (3.0, 0.7), (0.5, 2.0), (2.0, 0.5), (4.0, 0.1)]
+    # (3, 0.7) is beaten by (2, 0.5); the duplicate (2, 0.5) points do not dominate each other
+    assert pareto(pts) == [True, True, False, True, True, True]
+
+
+def test_exponent_of_power_law():
+    sizes = [10.0, 100.0, 1000.0]
+    assert exponent(sizes, [3e-3 * n**1.5 for n in sizes]) == pytest.approx(1.5, rel=1e-12)
+    assert math.isnan(exponent([10.0], [1.0]))
+
+
+# ---- tiny smoke runs (slow: python -m pytest -m slow tests/test_benchmarks.py) ---------------
+
+
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("bench_results")
-    env = dict(
-        os.environ, VOXSINTER_BENCH_TINY="1", VOXSINTER_BENCH_RESULTS=str(out), MPLBACKEND="Agg"
-    )
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "benchmarks",
-            "--quick",
-            "--only",
-            "error_vs_time",
-            "scaling",
-            "stress",
-        ],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = _cli(
+        "-m", "benchmarks", "--tiny", "--out", str(out),
+        "--only", "error_vs_time", "scaling", "stress",
+        timeout=900,
+    )  # fmt: skip
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out
 
 
+@pytest.mark.slow
 def test_suite_writes_summary(suite):
-    text = (suite / "summary_quick.md").read_text()
-    assert "quick mode" in text
+    text = (suite / "summary.md").read_text()
+    assert "tiny mode" in text
     for name in ("error_vs_time", "scaling", "stress"):
         assert f"| {name} |" in text
     assert "(failed to run)" not in text
     # the simple cubic closed form is met by exact geometry: a pass mark that can fail
     line = next(ln for ln in text.splitlines() if "exact vs closed form" in ln)
     assert line.rstrip().endswith("| pass |")
-    assert suite.resolve() != (ROOT / "benchmarks" / "results").resolve()
 
 
+@pytest.mark.slow
 def test_error_vs_time_csv(suite):
     rows = [r for r in _rows(suite / "error_vs_time.csv") if r["estimator"]]
     fams = {r["family"] for r in rows}
@@ -90,6 +364,7 @@ def test_error_vs_time_csv(suite):
     assert (suite / "error_vs_time_green.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_scaling_csv(suite):
     rows = _rows(suite / "scaling.csv")
     times = [r for r in rows if r["unit"] == "s"]
@@ -105,6 +380,7 @@ def test_scaling_csv(suite):
     assert (suite / "scaling.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_stress_csv(suite):
     rows = _rows(suite / "stress.csv")
     groups = {r["group"] for r in rows}
@@ -117,49 +393,3 @@ def test_stress_csv(suite):
     tr = [r for r in rows if r["group"] == "translation" and r["method"] == "exact"]
     assert tr and all(_num(r["value"]) < 1e-6 for r in tr)
     assert (suite / "stress.md").read_text().count("| pass |") >= 5
-
-
-def test_summarise_marks():
-    results = {
-        "alpha": [
-            dict(name="fast", value=1.5, unit="s", target="< 2 s", passed=True),
-            dict(name="slow", value=3.0, unit="s", target="< 2 s", passed=False),
-            dict(name="plain figure", value=0.25, unit="MiB"),
-            dict(name="detail only", value=7.0, unit="s", summary=False),
-        ],
-        "beta": "RuntimeError: boom",
-    }
-    text = summarise(results, True, {"alpha": 1.0, "beta": 2.0})
-    lines = text.splitlines()
-    assert "| alpha | fast | 1.5 | s | < 2 s | pass |" in lines
-    assert "| alpha | slow | 3 | s | < 2 s | FAIL |" in lines
-    assert "| beta | (failed to run) | RuntimeError: boom | | | FAIL |" in lines
-    assert "| alpha | plain figure | 0.25 | MiB |" in lines
-    assert "detail only" not in text
-    assert "quick mode" in lines[0]
-    assert "alpha 1 s, beta 2 s" in text
-
-
-def test_pareto_front():
-    pts = [(1.0, 1.0), (2.0, 0.5), (3.0, 0.7), (0.5, 2.0), (2.0, 0.5), (4.0, 0.1)]
-    # (3, 0.7) is beaten by (2, 0.5); the duplicate (2, 0.5) points do not dominate each other
-    assert pareto(pts) == [True, True, False, True, True, True]
-
-
-def test_exponent_of_power_law():
-    sizes = [10.0, 100.0, 1000.0]
-    assert exponent(sizes, [3e-3 * n**1.5 for n in sizes]) == pytest.approx(1.5, rel=1e-12)
-    assert math.isnan(exponent([10.0], [1.0]))
-
-
-def test_every_script_has_committed_results_with_targets():
-    """The committed CSVs (summarised by ``python -m benchmarks --from-results``) cover every
-    script, and the rows that name a target carry a boolean pass mark."""
-    results, modes = from_results()
-    assert set(results) == set(discover())
-    for name, rows in results.items():
-        assert modes[name] in ("full", "quick"), f"{name}: no committed results"
-        assert rows, name
-        for r in rows:
-            if "target" in r:
-                assert isinstance(r.get("passed"), bool), (name, r.get("name"))

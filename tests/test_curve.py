@@ -1,7 +1,7 @@
 """Tests of voxsinter.sintering.curve (densification curves) and plot.plot_densification.
 
-Reference values: the simple-cubic closed forms (voxsinter.core.reference, MODEL.md section 10) and
-the published qualitative behaviour of random packings (MODEL.md, "What the reference study
+Reference values: the simple-cubic closed forms (voxsinter.core.reference, docs/model.md §10) and
+the published qualitative behaviour of random packings (docs/model.md, "What the reference study
 reported").
 """
 
@@ -211,7 +211,7 @@ def overlap_paths():
 
 @pytest.mark.slow
 def test_more_overlap_shifts_start_along_the_path():
-    """MODEL.md: more permitted overlap raises the green density and starts Sbar_SS above zero
+    """docs/model.md: more permitted overlap raises the green density and starts Sbar_SS above zero
     (higher), moving the start along the Sbar_SS vs V_V^S path."""
     p = overlap_paths()
     (g_lo, lo), (g_hi, hi) = p[0.005, 1], p[0.05, 1]

@@ -11,9 +11,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 import grimp
+import pytest
 from importlinter import configuration
 from importlinter.application import use_cases
 from importlinter.application.app_config import settings as importlinter_settings

@@ -1,4 +1,4 @@
-"""Tests of Local Particle Rearrangement (voxsinter.sintering.lpr, MODEL.md section 6).
+"""Tests of Local Particle Rearrangement (voxsinter.sintering.lpr, docs/model.md §6).
 
 Expected values come from closed forms (two spheres, chains, uniform contraction) and from an
 independent dense oracle of the 12 x 12 contact blocks written straight from the dissipation

@@ -53,7 +53,7 @@ def oracle_deposit(
     trace_k=-1,
     chunk=2000,
 ):
-    """Slow NumPy version of MODEL.md section 2, written from the model text.
+    """Slow NumPy version of docs/model.md §2, written from the model text.
 
     Neighbours by brute force over every placed sphere (no cell grid), randomness from the
     legacy RandomState stream that numba's np.random reproduces, reseeded as pack() documents:

@@ -1,4 +1,4 @@
-"""Closed-form geometry of a pair of spheres (MODEL.md section 6), vectorised over pairs.
+"""Closed-form geometry of a pair of spheres (docs/model.md §6), vectorised over pairs.
 
 For spheres i, j with radii R_i, R_j and centre distance D = CDIST:
 

@@ -1,4 +1,4 @@
-"""Log-normal particle sizes: sampling and maximum-likelihood fitting (MODEL.md section 1)."""
+"""Log-normal particle sizes: sampling and maximum-likelihood fitting (docs/model.md §1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""numba kernels of the sequential-deposition packing (MODEL.md section 2).
+"""numba kernels of the sequential-deposition packing (docs/model.md §2).
 
 Private: the one public wrapper is :func:`voxsinter.pack`, which validates every input.
 

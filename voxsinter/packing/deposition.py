@@ -276,8 +276,8 @@ def pack(
     descent; a particle that ends above it (or whose drop position lies entirely above it) is
     skipped.
 
-    Sizing: MODEL.md 5 says to size the radii for a density "a little below" what the packing
-    reaches; that would underfill. Instead the radii are scaled so that the n balls hold
+    Sizing (docs/model.md §2, point 5): the radii are sized for more particle volume than the heap
+    can hold, so that it always overfills. They are scaled so that the n balls hold
     ``fill`` (default 0.68) times the box volume, more than deposition can fit, so the heap reaches
     the lid and the RVE lies in packed material. When C is calibrated, the last pilot packing
     tells the density deposition reaches, and the radii (and C with them) are shrunk to hold 10%
@@ -294,8 +294,8 @@ def pack(
     particle is the same) are run with secant steps on log C, starting from the force balance
     C = R_median / (2 P o^(P-1)), until the pilot is within 5% of the target; the real packing then
     uses that C. Should the real packing still miss by more than 10%, C is corrected by the force
-    balance's slope, C <- C (achieved / target)^(P-1), and the packing redone (at most twice,
-    listed in ``info["corrections"]``). The achieved value is ``info["mean_overlap"]``.
+    balance's slope, C <- C (achieved / target)^max(P-1, 1/4), and the packing redone (at most
+    twice, listed in ``info["corrections"]``). The achieved value is ``info["mean_overlap"]``.
 
     Neighbour search is local: placed spheres sit in a cell grid of cells >= 2 R_max wide, each
     column of cells keeps its highest occupied layer, so both the drop (a column search from the
@@ -371,7 +371,7 @@ def pack(
     )
     compact = Compact(centers[placed], radii[placed], box=box)
     compact.info.update(
-        method="sequential deposition, potential-function Monte Carlo (MODEL.md 2)",
+        method="sequential deposition, potential-function Monte Carlo (docs/model.md §2)",
         n_requested=n,
         n_placed=int(placed.sum()),
         n_skipped=int(n - placed.sum()),

@@ -1,4 +1,4 @@
-"""Sparse assembly and linear solvers for Local Particle Rearrangement (MODEL.md section 6).
+"""Sparse assembly and linear solvers for Local Particle Rearrangement (docs/model.md §6).
 
 Private helpers of :mod:`voxsinter.sintering.lpr`. Everything is vectorised over contacts: one
 12 x 12 block per contact, stored as its four 6 x 6 particle blocks (ii, ij, ji = ij^T, jj) and

@@ -4,7 +4,8 @@ Two models (``model=``), both without time, rearrangement or material properties
 
 * ``"isotropic"`` (the reference model): centres stay fixed and every radius is multiplied by
   one common factor s >= 1. Densification is driven by ``scale=[s, ...]`` or by target densities
-  ``vv=[...]`` (s solved by a safeguarded Newton iteration or a bracketed root find).
+  ``vv=[...]`` (s solved by a safeguarded Newton iteration on exact geometry, or by a bracketed root
+  find on a sampled V_V^S).
 * ``"mass_conserving"`` (beyond the reference): centres approach affinely about the RVE centre,
   x -> c + (x - c)(1 - e), while each radius grows so that its particle's own solid volume (ball
   minus the caps beyond the radical planes of its contacts) keeps its initial value. It predicts

@@ -1,6 +1,6 @@
 """Local Particle Rearrangement (LPR): viscous contact mechanics of a sintering compact.
 
-MODEL.md section 6. Every particle i has a linear velocity v_i and an angular velocity w_i. At
+docs/model.md §6. Every particle i has a linear velocity v_i and an angular velocity w_i. At
 every contact the force is linear in the relative velocity of the contact centre; the velocities
 minimise the dissipation
 
@@ -13,7 +13,7 @@ factorisation (MKL PARDISO when the optional pypardiso is installed, else SuperL
 block-Jacobi conjugate gradients or by CG preconditioned with smoothed-aggregation AMG. The compact
 is then moved explicitly, x_i += v_i dt.
 
-Choices made here (MODEL.md leaves them open)
+Choices made here (docs/model.md leaves them open)
 ---------------------------------------------
 * Default ``v0="size"``: V0_ij = rate (R_i + R_j) / 2. The model has no length scale, so the
   approach speed should scale with the particles: "size" gives small and large pairs the same

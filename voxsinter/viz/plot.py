@@ -297,7 +297,7 @@ def plot_peak_path(
     Notes
     -----
     Points are labelled with V_V (when known); arrows are labelled with the move's class
-    (a)-(e) of MODEL.md section 9, "none", "other" or "n/a".
+    (a)-(e) of docs/model.md §9, "none", "other" or "n/a".
 
     Examples
     --------
@@ -403,7 +403,7 @@ def plot_densification(
 
     Notes
     -----
-    Sbar_SS = S_V^SS / (S_V^SS + S_V^SV) (MODEL.md section 8); x is the measured V_V^S of the
+    Sbar_SS = S_V^SS / (S_V^SS + S_V^SV) (docs/model.md §8); x is the measured V_V^S of the
     same source.
 
     Examples

@@ -1,6 +1,6 @@
 """Exact stereology of a sphere compact: V_V^S, S_V^SV and S_V^SS to machine precision.
 
-MODEL.md section 10 ("Beyond the reference"): every solid point belongs to the particle of least
+docs/model.md §10 ("Beyond the reference"): every solid point belongs to the particle of least
 power distance, so the solid in a window is the disjoint union over particles i of ball_i cut by
 the convex polyhedron P_i = (power cell of i) intersected with the window. P_i is bounded by the
 radical planes with i's overlapping neighbours and the window faces that cut the ball; a sphere
@@ -42,7 +42,8 @@ def _prepare(compact: Compact, window):
     visit = np.sum((nearest - cs) ** 2, axis=1) < rs * rs
     con = find_contacts(cs, rs)
     g = con.geometry
-    # a contained sphere owns nothing (ties go to the higher index, as in voxsinter.core.geometry)
+    # a contained sphere owns nothing (of two equal coincident spheres the lower index keeps the
+    # ball, as in voxsinter.core.geometry)
     j_in = g.contained & (rs[con.j] <= rs[con.i])
     i_in = g.contained & ~j_in
     dead = np.zeros(ns, dtype=bool)

@@ -1,4 +1,4 @@
-"""Stereology computed on the spheres themselves (MODEL.md section 10): V_V^S, S_V^SV, S_V^SS.
+"""Stereology computed on the spheres themselves (docs/model.md §10): V_V^S, S_V^SV, S_V^SS.
 
 The yardstick for every image measurement. Three estimators, each a fraction of points kept:
 
