@@ -1,24 +1,148 @@
-"""Helpers shared by the benchmark scripts: timing, CSV writing, machine description."""
+"""What the benchmark scripts share: the command line, the results folder, timing, CSV writing.
+
+Every script ``benchmarks/bench_<name>.py`` defines
+
+* ``run(ctx: Run) -> list[dict]``: the benchmark itself, in the mode and into the folder that
+  ``ctx`` names (``python -m benchmarks`` calls it for every script);
+* ``main(argv=None) -> int``: its command line, ``python -m benchmarks.bench_<name> [--quick |
+  --tiny] [--out DIR]`` (built by :func:`parser` and :func:`context`).
+
+Importing a script runs nothing. Modes are arguments, never environment variables:
+
+* full (no flag): the sizes of the issues' targets; writes ``benchmarks/results/``;
+* ``--quick``: small sizes, minutes; writes ``benchmarks/results/quick/``;
+* ``--tiny``: the smallest sizes a script has (seconds for error_vs_time, scaling, stress, spheres,
+  chunked, lpr_factor, lpr_paths; the quick sizes elsewhere), a smoke test in which the targets do
+  not apply; writes ``benchmarks/results/tiny/`` (not committed).
+
+``--out DIR`` writes anywhere else. Every result file is named ``<name>[_<what>].<ext>``: ``<name>``
+is the script's name without ``bench_`` (:meth:`Run.file` builds it), the same in every mode (the
+folder tells the mode), and ``<name>.csv`` holds the rows that the summary reads.
+"""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import os
 import platform
 import statistics
+import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
-#: Where results go: benchmarks/results, or the folder named by VOXSINTER_BENCH_RESULTS (the smoke
-#: test uses a temporary folder so that it never overwrites the committed results).
-RESULTS = Path(
-    os.environ.get("VOXSINTER_BENCH_RESULTS") or Path(__file__).resolve().parent / "results"
-)
+PACKAGE = Path(__file__).resolve().parent
+RESULTS = PACKAGE / "results"
+MODES = ("full", "quick", "tiny")
 
 
-def tiny() -> bool:
-    """True when VOXSINTER_BENCH_TINY=1: scripts that honour it shrink to a few seconds each."""
-    return os.environ.get("VOXSINTER_BENCH_TINY", "") not in ("", "0")
+def default_out(mode: str) -> Path:
+    """The folder a mode writes into when no ``--out`` is given."""
+    return RESULTS if mode == "full" else RESULTS / mode
+
+
+def script_name(path: str | Path) -> str:
+    """``exact`` for ``.../bench_exact.py``."""
+    stem = Path(path).stem
+    return stem[len("bench_") :] if stem.startswith("bench_") else stem
+
+
+@dataclass(frozen=True)
+class Run:
+    """How one benchmark script runs: its name, its mode and the folder it writes into."""
+
+    name: str
+    mode: str = "full"
+    out: Path = field(default=None)  # type: ignore[assignment]  # None: default_out(mode)
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        out = default_out(self.mode) if self.out is None else Path(self.out)
+        object.__setattr__(self, "out", out)
+
+    @property
+    def quick(self) -> bool:
+        """Small sizes: quick and tiny mode (a script without tiny sizes runs its quick ones)."""
+        return self.mode != "full"
+
+    @property
+    def tiny(self) -> bool:
+        return self.mode == "tiny"
+
+    def file(self, ext: str, what: str | None = None) -> Path:
+        """``<out>/<name>[_<what>].<ext>``, the folder made if missing."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        return self.out / f"{self.name}{'_' + what if what else ''}.{ext}"
+
+    def write_csv(self, rows: list[dict], what: str | None = None) -> Path:
+        """Write rows to ``<name>[_<what>].csv`` (columns = union of keys, in order)."""
+        return write_csv(self.file("csv", what), rows)
+
+
+def parser(doc: str | None, script: str | Path) -> argparse.ArgumentParser:
+    """The command line every script shares; a script may add its own options to it."""
+    name = script_name(script)
+    ap = argparse.ArgumentParser(
+        prog=f"python -m benchmarks.bench_{name}",
+        description=doc,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_mode_options(ap)
+    return ap
+
+
+def add_mode_options(ap: argparse.ArgumentParser) -> None:
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--quick", action="store_true", help="small sizes (minutes); default out: results/quick/"
+    )
+    mode.add_argument(
+        "--tiny",
+        action="store_true",
+        help="smallest sizes, a smoke test (targets do not apply); default out: results/tiny/",
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="results folder (default: benchmarks/results/, or its quick/ or tiny/ subfolder)",
+    )
+
+
+def mode_of(args: argparse.Namespace) -> str:
+    return "tiny" if args.tiny else "quick" if args.quick else "full"
+
+
+def context(args: argparse.Namespace, script: str | Path) -> Run:
+    """The :class:`Run` of a script's parsed command line."""
+    return Run(script_name(script), mode_of(args), args.out)
+
+
+def headless() -> None:
+    """Draw figures without a display (the Agg backend), before any figure is made."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
+def script_main(run, doc: str | None, script: str | Path, argv=None) -> int:
+    """``main`` of a script that has no options of its own: parse, run, exit status 0."""
+    ctx = context(parser(doc, script).parse_args(argv), script)
+    headless()
+    run(ctx)
+    return 0
+
+
+def set_thread_defaults(**counts: int) -> bool:
+    """Default thread counts of native libraries, e.g. ``OPENBLAS_NUM_THREADS=1``: they apply to
+    the libraries this process has not loaded yet, and a value the user set is kept. Returns True
+    when numpy was not imported yet (so its BLAS follows the setting)."""
+    for key, value in counts.items():
+        os.environ.setdefault(key, str(value))
+    return "numpy" not in sys.modules
 
 
 def timed(fn, *args, repeats=3, warmup=True, **kwargs):
@@ -44,18 +168,40 @@ def repeat_times(fn, *args, repeats=5, **kwargs):
     return times, result
 
 
-def write_csv(name: str, rows: list[dict]) -> Path:
-    """Write rows to benchmarks/results/<name>.csv (columns = union of keys, in order)."""
-    RESULTS.mkdir(parents=True, exist_ok=True)
+def write_csv(path: Path, rows: list[dict]) -> Path:
+    """Write rows to ``path`` (columns = union of keys, in order; missing cells empty)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     cols: list[str] = []
     for r in rows:
         cols += [k for k in r if k not in cols]
-    path = RESULTS / f"{name}.csv"
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols, lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
     return path
+
+
+def parse_cell(v: str):
+    """A CSV cell back to bool / float where it reads as one."""
+    if v in ("True", "False"):
+        return v == "True"
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+TEXT_COLUMNS = ("name", "unit", "target")  # kept as written: a unit "1" is not the number 1.0
+
+
+def read_csv(path: Path) -> list[dict]:
+    """Rows of a result CSV, empty cells left out, numbers and booleans parsed (but for the
+    ``TEXT_COLUMNS``)."""
+    with open(path, newline="") as fh:
+        return [
+            {k: v if k in TEXT_COLUMNS else parse_cell(v) for k, v in r.items() if v != ""}
+            for r in csv.DictReader(fh)
+        ]
 
 
 def machine() -> str:

@@ -2,15 +2,17 @@
 and measured from it, with the peak memory of the process that does it; and the throughput of
 the chunked path against the in-memory one at the same size, in the same run.
 
+    python -m benchmarks.bench_chunked [--quick | --tiny] [--out DIR]
+
 Full: a 1024^3 RVE of ``vs.pack(100000, cv=0.24, mean_overlap=0.005, rng=1)`` (target: peak RSS
-< 2 GB), throughput at 512^3. Quick: 256^3 of a 14,301-sphere compact, throughput at 128^3.
-The large run happens in a child process (its ``ru_maxrss`` is the peak RSS reported; the packing
-is part of it). JIT compile time is measured apart on a tiny image first.
+< 2 GB), throughput at 512^3. Quick: 256^3 of a 14,301-sphere compact, throughput at 128^3;
+tiny: 96^3 of 2,000, throughput at 64^3. The large run happens in a child process (its
+``ru_maxrss`` is the peak RSS reported; the packing is part of it). JIT compile time is measured
+apart on a tiny image first. Writes chunked.csv and chunked.png.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -21,40 +23,35 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from benchmarks._common import RESULTS, machine, tiny, write_csv
+from ._common import Run, machine, script_main
 
 _CHILD = r"""
 import json, resource, sys, time, warnings
 import numpy as np
 import voxsinter as vs
-from voxsinter.measure.image.chunked import read_zarr, write_zarr
-from voxsinter.measure.image.render import voxelize, voxel_spacing
-from voxsinter.measure.image.stereology import image_measures
 warnings.simplefilter("ignore")
 n, N, chunk = (int(a) for a in sys.argv[1:4])
 out, cpath = sys.argv[4], sys.argv[5]
 t = time.perf_counter()
 warm = vs.Compact([[0.5, 0.5, 0.5]], [0.3], box=1.0)
 for lab in (False, True):
-    im = voxelize(warm, 24, labels=lab, chunks=8)
-    image_measures(im, directions=3); image_measures(im, directions=13)
+    im = vs.voxelize(warm, 24, labels=lab, chunks=8)
+    vs.image_measures(im, directions=3); vs.image_measures(im, directions=13)
 jit = time.perf_counter() - t
 t = time.perf_counter()
 c = vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1)
 t_pack = time.perf_counter() - t
 c.save(cpath)
-sp = voxel_spacing(c.rve, N)
+sp = vs.voxel_spacing(c.rve, N)
 t = time.perf_counter()
-write_zarr(out, voxelize(c, N, chunks=chunk), spacing=sp, window=c.rve)
+vs.write_zarr(out, vs.voxelize(c, N, chunks=chunk), spacing=sp, window=c.rve)
 t_render = time.perf_counter() - t
 t = time.perf_counter()
-image, sp2 = read_zarr(out)
-m = image_measures(image, spacing=sp2, directions=3)
+image, sp2 = vs.read_zarr(out)
+m = vs.image_measures(image, spacing=sp2, directions=3)
 t_measure = time.perf_counter() - t
 t = time.perf_counter()
-m13 = image_measures(image, spacing=sp2, directions=13)
+m13 = vs.image_measures(image, spacing=sp2, directions=13)
 t_measure13 = time.perf_counter() - t
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps(dict(jit=jit, pack=t_pack, n=c.n, render=t_render, measure=t_measure, rss=rss,
@@ -76,15 +73,11 @@ def _median_time(fn, repeats):
     return float(np.median(times))
 
 
-def main(quick: bool = False) -> list[dict]:
-    from voxsinter.core.compact import Compact
-    from voxsinter.measure.image.render import voxelize
-    from voxsinter.measure.image.stereology import image_measures
+def run(ctx: Run) -> list[dict]:
+    import voxsinter as vs
 
-    if tiny():
-        quick = True
-    n, big, small, chunk = (14_301, 256, 128, 64) if quick else (100_000, 1024, 512, 128)
-    if tiny():
+    n, big, small, chunk = (14_301, 256, 128, 64) if ctx.quick else (100_000, 1024, 512, 128)
+    if ctx.tiny:
         n, big, small, chunk = 2_000, 96, 64, 32
     rows = []
     with tempfile.TemporaryDirectory() as d:
@@ -98,7 +91,7 @@ def main(quick: bool = False) -> list[dict]:
         )
         wall = time.perf_counter() - t0
         info = json.loads(res.stdout.strip().splitlines()[-1])
-        compact = Compact.load(cpath)
+        compact = vs.Compact.load(cpath)
     nvox = big**3
     rows += [
         _row("child_jit_compile", info["jit"], "s"),
@@ -134,17 +127,17 @@ def main(quick: bool = False) -> list[dict]:
 
     # throughput at `small`: in-memory vs chunked (threaded scheduler), same compact, same run
     warnings.simplefilter("ignore")
-    ref = voxelize(compact, small)  # warm-up (JIT)
-    lazy = voxelize(compact, small, chunks=chunk)
+    ref = vs.voxelize(compact, small)  # warm-up (JIT)
+    lazy = vs.voxelize(compact, small, chunks=chunk)
     got = lazy.compute()
     identical = bool(np.array_equal(got, ref))
     reps = 3
-    t_mem = _median_time(lambda: voxelize(compact, small), reps)
-    t_chk = _median_time(lambda: voxelize(compact, small, chunks=chunk).compute(), reps)
-    m_mem = image_measures(ref, directions=13)
-    m_chk = image_measures(lazy, directions=13)
-    tm_mem = _median_time(lambda: image_measures(ref, directions=13), reps)
-    tm_chk = _median_time(lambda: image_measures(da_from(ref, chunk), directions=13), reps)
+    t_mem = _median_time(lambda: vs.voxelize(compact, small), reps)
+    t_chk = _median_time(lambda: vs.voxelize(compact, small, chunks=chunk).compute(), reps)
+    m_mem = vs.image_measures(ref, directions=13)
+    m_chk = vs.image_measures(lazy, directions=13)
+    tm_mem = _median_time(lambda: vs.image_measures(ref, directions=13), reps)
+    tm_chk = _median_time(lambda: vs.image_measures(da_from(ref, chunk), directions=13), reps)
     nv = small**3
     rows += [
         _row(f"inmemory_render_rate_{small}", nv / t_mem, "voxel/s"),
@@ -175,8 +168,8 @@ def main(quick: bool = False) -> list[dict]:
     ]
     for r in rows:
         r["machine"] = machine()
-    write_csv("chunked_quick" if quick else "chunked", rows)
-    _plot(rows, quick, big, small)
+    ctx.write_csv(rows)
+    _plot(rows, ctx.file("png"), big, small)
     _print(rows)
     return rows
 
@@ -187,7 +180,7 @@ def da_from(image, chunk):
     return da.from_array(image, chunks=chunk)
 
 
-def _plot(rows, quick, big, small):
+def _plot(rows, path, big, small):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -200,8 +193,7 @@ def _plot(rows, quick, big, small):
     ax.set_xlabel("voxels per second (2 shared, loaded cores)")
     ax.set_title(f"chunked vs in-memory ({big}^3 to zarr; {small}^3 side by side)")
     fig.tight_layout()
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    fig.savefig(RESULTS / ("chunked_quick.png" if quick else "chunked.png"), dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -211,7 +203,9 @@ def _print(rows):
         print(f"{r['name']:<36} {r['value']:>14.4g} {r['unit']:<8}{extra}")
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="256^3 of 14,301 spheres")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

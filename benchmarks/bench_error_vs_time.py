@@ -1,11 +1,11 @@
 """Error against run time of every estimator of V_V^S, S_V^SV, S_V^SS, Sbar_SS (issue 9, item 2).
 
-    python benchmarks/bench_error_vs_time.py [--quick]
+    python -m benchmarks.bench_error_vs_time [--quick | --tiny] [--out DIR]
 
 Scenes (fixed, deterministic):
 
 * ``sc``: the simple cubic cell at R = 0.6 (``voxsinter.core.reference``); the reference is the
-  closed form ``simple_cubic_measures(0.6)``.
+  closed form ``vs.simple_cubic_measures(0.6)``.
 * ``green``: ``vs.pack(14301, cv=0.24, mean_overlap=0.005, rng=1)`` (``--quick``: 3000 requested);
   the reference is the exact geometry ``vs.sphere_measures(c, method="exact")``.
 * ``sintered``: the same compact after ``vs.sinter_isotropic(c, vv=[0.90])`` (full mode only);
@@ -22,16 +22,15 @@ error is the relative error |estimate - reference| / |reference|; for mc / qmc i
 
 Each (scene, quantity) gets its Pareto front: the estimators that no other estimator beats in
 both time and error (column ``pareto`` of the CSV, black step line on the plots).
-Writes benchmarks/results/error_vs_time.csv and error_vs_time_<scene>.png (4 log-log panels).
+Writes error_vs_time.csv and error_vs_time_<scene>.png (4 log-log panels).
 Times are medians of repeats (9 for runs under 0.2 s) after a warm-up (numba compile /
 cache-load time reported apart); the minimum is in ``seconds_min``: on a loaded machine the
-parallel numba kernels of millisecond runs scatter by 10-100x between repeats;
-``VOXSINTER_BENCH_TINY=1`` shrinks everything to a few seconds (smoke test).
+parallel numba kernels of millisecond runs scatter by 10-100x between repeats. ``--tiny``
+shrinks everything to a few seconds (smoke test).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import statistics
 import sys
@@ -39,11 +38,7 @@ import time
 import warnings
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, repeat_times, tiny, write_csv  # noqa: E402
+from ._common import Run, repeat_times, script_main
 
 QUANTITIES = ("vv", "sv_sv", "sv_ss", "sss")
 LABELS = {"vv": "V_V^S", "sv_sv": "S_V^SV", "sv_ss": "S_V^SS", "sss": "Sbar_SS"}
@@ -52,10 +47,10 @@ PREDICT_LIMIT = 180.0  # ... or when the next run is predicted to take longer th
 FLOOR = 1e-17  # where zero errors are drawn when a panel has no non-zero error
 
 
-def settings(quick: bool) -> dict:
-    if tiny():
+def settings(ctx: Run) -> dict:
+    if ctx.tiny:
         return dict(n_green=300, sintered=False, voxels=(32, 64), points=(10**4, 10**5))
-    if quick:
+    if ctx.quick:
         return dict(n_green=3000, sintered=False, voxels=(64, 128), points=(10**4, 10**5, 10**6))
     return dict(
         n_green=14301,
@@ -84,10 +79,9 @@ def _ses(m) -> dict:
 def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
     """[(name, compact, reference Measures)] and the set-up rows (not timed against targets)."""
     import voxsinter as vs
-    from voxsinter.core.reference import simple_cubic, simple_cubic_measures
 
     rows = []
-    out = [("sc", simple_cubic(0.6), simple_cubic_measures(0.6))]
+    out = [("sc", vs.simple_cubic(0.6), vs.simple_cubic_measures(0.6))]
     t0 = time.perf_counter()
     green = vs.pack(cfg["n_green"], cv=0.24, mean_overlap=0.005, rng=1)
     rows.append(
@@ -131,9 +125,8 @@ def scenes(cfg: dict) -> tuple[list[tuple[str, object, object]], list[dict]]:
 def warm_up() -> list[dict]:
     """Compile / load every kernel once on a tiny scene; the times are reported apart."""
     import voxsinter as vs
-    from voxsinter.core.reference import simple_cubic
 
-    c = simple_cubic(0.6)
+    c = vs.simple_cubic(0.6)
     rows = []
     for label, fn in (
         ("voxelize labels", lambda: vs.voxelize(c, 16, labels=True)),
@@ -357,10 +350,10 @@ def plot(scene: str, rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import voxsinter as vs
 
-    cfg = settings(quick)
+    cfg = settings(ctx)
     rows = warm_up()
     scene_list, setup_rows = scenes(cfg)
     rows += setup_rows
@@ -399,9 +392,9 @@ def main(quick: bool = False) -> list[dict]:
                     passed=bool(worst < 1e-12),
                 )
             )
-        plot(scene, er, RESULTS / f"error_vs_time_{scene}.png")
+        plot(scene, er, ctx.file("png", scene))
     rows += detail
-    write_csv("error_vs_time", rows)
+    ctx.write_csv(rows)
     _print_table([r for r in rows if r.get("summary", True)] + detail)
     return rows
 
@@ -415,9 +408,9 @@ def _print_table(rows: list[dict]) -> None:
         print(f"{r['name'][:62]:62s} {v} {s} {'*' if r.get('pareto') else ''}")
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--quick", action="store_true")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

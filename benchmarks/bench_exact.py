@@ -1,9 +1,9 @@
 """Exact sphere geometry (issue 10): time on the ~14,301-sphere RVE, green and at V_V^S = 0.95,
 and the accuracy Monte Carlo reaches in the same time.
 
-    python benchmarks/bench_exact.py [--quick]
+    python -m benchmarks.bench_exact [--quick | --tiny] [--out DIR]
 
-Writes benchmarks/results/exact.csv and benchmarks/results/exact_mc_error.png. The compact is
+Writes exact.csv and exact_mc_error.png (in benchmarks/results/, or quick/). The compact is
 ``vs.pack(14301, cv=0.24, mean_overlap=0.005, rng=1)`` (``--quick``: 3000 requested); it is
 sintered by multiplying every radius by one factor s found by bisection on the exact V_V^S.
 The JIT / cache-load time of the kernels is measured on a tiny compact first and reported apart.
@@ -11,18 +11,12 @@ The JIT / cache-load time of the kernels is measured on a tiny compact first and
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, timed, write_csv  # noqa: E402
+from ._common import Run, script_main, timed
 
 TARGET_SECONDS = 5.0
 FIELDS = ("vv", "sv_sv", "sv_ss")
@@ -30,16 +24,16 @@ FIELDS = ("vv", "sv_sv", "sv_ss")
 
 def sinter_to(compact, vv, *, tol=1e-9):
     """(compact with radii * s, s, iterations): bisection on s for the exact V_V^S = vv."""
-    from voxsinter.measure.spheres.exact import exact_measures
+    import voxsinter as vs
 
     lo, hi = 1.0, 1.0
-    while exact_measures(compact.replace(radii=compact.radii * hi)).vv < vv:
+    while vs.exact_measures(compact.replace(radii=compact.radii * hi)).vv < vv:
         lo, hi = hi, hi * 1.25
     it = 0
     while hi - lo > tol * hi:
         mid = 0.5 * (lo + hi)
         it += 1
-        if exact_measures(compact.replace(radii=compact.radii * mid)).vv < vv:
+        if vs.exact_measures(compact.replace(radii=compact.radii * mid)).vv < vv:
             lo = mid
         else:
             hi = mid
@@ -55,17 +49,16 @@ def _mc_run(compact, n_points, seed):
     return time.perf_counter() - t0, m
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.core.reference import simple_cubic
-    from voxsinter.measure.spheres.exact import exact_measures
 
+    quick = ctx.quick
     rows: list[dict] = []
     n_req = 3000 if quick else 14301
     repeats = 3 if quick else 5
 
     t0 = time.perf_counter()
-    exact_measures(simple_cubic(0.6))
+    vs.exact_measures(vs.simple_cubic(0.6))
     rows.append(
         dict(name="exact JIT/cache load (tiny compact)", value=time.perf_counter() - t0, unit="s")
     )
@@ -101,7 +94,7 @@ def main(quick: bool = False) -> list[dict]:
 
     curves = {}
     for state, comp in (("green", green), ("vv0.95", dense)):
-        t_ex, _, ex = timed(exact_measures, comp, repeats=repeats)
+        t_ex, _, ex = timed(vs.exact_measures, comp, repeats=repeats)
         rows.append(
             dict(
                 name=f"exact time, {state}",
@@ -162,20 +155,19 @@ def main(quick: bool = False) -> list[dict]:
             )
         curves[state] = (t_ex, np.array(pts))
 
-    _plot(curves, quick)
-    write_csv("exact", rows)
+    _plot(curves, quick, ctx.file("png", "mc_error"))
+    ctx.write_csv(rows)
     _print(rows)
     return rows
 
 
-def _plot(curves, quick):
+def _plot(curves, quick, path):
     import matplotlib
     import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    RESULTS.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, len(curves), figsize=(11, 4.2), sharey=True)
     for ax, (state, (t_ex, p)) in zip(np.atleast_1d(axes), curves.items()):
         for k, (f, col) in enumerate(zip(FIELDS, ("C0", "C1", "C2"))):
@@ -192,7 +184,7 @@ def _plot(curves, quick):
         "Monte Carlo sphere measures against the exact values" + (" (quick)" if quick else "")
     )
     fig.tight_layout()
-    fig.savefig(RESULTS / "exact_mc_error.png", dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
@@ -206,7 +198,9 @@ def _print(rows):
         )
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a smaller compact, fewer repeats")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

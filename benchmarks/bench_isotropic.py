@@ -1,6 +1,6 @@
 """Isotropic sintering and densification curves (issue 5).
 
-    python benchmarks/bench_isotropic.py [--quick]
+    python -m benchmarks.bench_isotropic [--quick | --tiny] [--out DIR]
 
 Measures
 
@@ -15,27 +15,21 @@ Measures
 * the Sbar_SS vs V_V^S curves for CV 0, 0.24, 0.32 and for two agglomeration levels (CV 0.24,
   ``vs.agglomerate(n_voids=k, void_radius=0.05)``), drawn in one figure.
 
-Writes benchmarks/results/isotropic.csv, isotropic_curves.csv and isotropic_curves.png
-(``--quick``: 2,000 spheres requested, 8-point curves, files with a ``_quick`` suffix). JIT /
+Writes isotropic.csv, isotropic_curves.csv and isotropic_curves.png (``--quick``: 2,000
+spheres requested, 8-point curves, in benchmarks/results/quick/). JIT /
 cache-load time of the exact-geometry kernels is measured on a tiny compact first and reported
 apart. Times are medians of 2 repeats on a shared machine.
 """
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, print_rows, write_csv  # noqa: E402
+from ._common import Run, print_rows, script_main
 
 TARGET_SECONDS = 120.0
 N_TARGET = 14301
@@ -60,20 +54,25 @@ def _time(fn, repeats):
     return statistics.median(times), out
 
 
-def main(quick: bool = False) -> list[dict]:
+def exact_vv(compact) -> float:
+    """The exact V_V^S of the compact's RVE."""
     import voxsinter as vs
-    from voxsinter.core.reference import simple_cubic
-    from voxsinter.measure.spheres.exact import exact_measures
+
+    return vs.exact_measures(compact).vv
+
+
+def run(ctx: Run) -> list[dict]:
+    import voxsinter as vs
     from voxsinter.viz.plot import plot_densification
 
+    quick = ctx.quick
     rows: list[dict] = []
-    sfx = "_quick" if quick else ""
     n = 2000 if quick else N_TARGET
     steps = 8 if quick else 20
     repeats = 2
 
     t0 = time.perf_counter()
-    vs.densification_curve(simple_cubic(0.45), vv=[0.6], method="radius_growth")
+    vs.densification_curve(vs.simple_cubic(0.45), vv=[0.6], model="isotropic")
     rows.append(
         dict(name="JIT/cache load (tiny compact)", value=time.perf_counter() - t0, unit="s")
     )
@@ -85,7 +84,7 @@ def main(quick: bool = False) -> list[dict]:
     rows.append(
         dict(name="spheres meeting the RVE", value=int(green.meets().sum()), unit="spheres")
     )
-    g_vv = exact_measures(green).vv
+    g_vv = exact_vv(green)
     rows.append(dict(name="green density", value=g_vv, unit="V_V^S"))
     targets = np.linspace(g_vv, 0.97, steps)[1:]
 
@@ -125,7 +124,7 @@ def main(quick: bool = False) -> list[dict]:
 
     # ---- peer: the lattice source -----------------------------------------------------------
     t_lat, lat_states = _time(
-        lambda: vs.sinter_isotropic(green, vv=targets, vv_method="lattice"), 1
+        lambda: vs.sinter_isotropic(green, vv=targets, sphere_method="lattice"), 1
     )
     rows.append(
         dict(
@@ -134,13 +133,13 @@ def main(quick: bool = False) -> list[dict]:
             unit="s",
         )
     )
-    lat_err = max(abs(exact_measures(c).vv - c.info["sintering"]["target_vv"]) for c in lat_states)
+    lat_err = max(abs(exact_vv(c) - c.info["sintering"]["target_vv"]) for c in lat_states)
     rows.append(dict(name="lattice: max |exact V_V^S - target|", value=lat_err, unit="V_V^S"))
 
     # ---- mass conserving ------------------------------------------------------------------
     small = _pack(600 if quick else 2000, 0.24, calibrate=False)
-    g_small = exact_measures(small).vv
-    t_mc, (mc,) = _time(lambda: vs.sinter_isotropic(small, vv=[0.9], method="mass_conserving"), 1)
+    g_small = exact_vv(small)
+    t_mc, (mc,) = _time(lambda: vs.sinter_isotropic(small, vv=[0.9], model="mass_conserving"), 1)
     e = mc.info["sintering"]["shrinkage"]
     rows.append(
         dict(name=f"mass-conserving solve to V_V^S 0.9 ({small.n} spheres)", value=t_mc, unit="s")
@@ -166,11 +165,11 @@ def main(quick: bool = False) -> list[dict]:
     fig_steps = 7 if quick else 13
     for cv in (0.0, 0.24, 0.32):
         c = green if cv == 0.24 else _pack(n, cv, calibrate=not quick)
-        g = exact_measures(c).vv
+        g = exact_vv(c)
         curves[f"CV {cv:g} (green {g:.3f})"] = vs.densification_curve(c, steps=fig_steps)
     for k in (30, 80) if quick else (60, 150):
         c = vs.agglomerate(green, n_voids=k, void_radius=0.05, rng=7)
-        g = exact_measures(c).vv
+        g = exact_vv(c)
         curves[f"CV 0.24, {k} voids (green {g:.3f})"] = vs.densification_curve(c, steps=fig_steps)
     long_rows = []
     for lab, cu in curves.items():
@@ -185,17 +184,19 @@ def main(quick: bool = False) -> list[dict]:
                 unit="",
             )
         )
-    write_csv(f"isotropic_curves{sfx}", long_rows)
+    ctx.write_csv(long_rows, "curves")
     fig = plot_densification(curves, title=f"isotropic sintering, {n} spheres requested")
     fig.set_size_inches(7, 5)
-    fig.savefig(RESULTS / f"isotropic_curves{sfx}.png", dpi=130)
+    fig.savefig(ctx.file("png", "curves"), dpi=130)
 
-    write_csv(f"isotropic{sfx}", rows)
+    ctx.write_csv(rows)
     print_rows(rows)
     return rows
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small compact, fewer points")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

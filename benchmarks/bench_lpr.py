@@ -1,5 +1,7 @@
 """Benchmark: LPR time per step (contacts, assembly, solve) per solver, against a dense LU.
 
+    python -m benchmarks.bench_lpr [--quick | --tiny] [--out DIR] [--amg-max N]
+
 For n = 1,000, 10,000 and 100,000 particles (quick mode: 1,000 and 10,000) it times one LPR
 step split into its parts: the Verlet contact search (``find_contacts`` with the default skin),
 the geometry + clustering + sparse assembly, and the velocity solve with each solver
@@ -18,40 +20,36 @@ particle). Each row says which.
 
 Targets (issue 6): 10,000 particles under 1 s per step, 100,000 under 15 s per step, >= 20x faster
 than dense LU at 800 particles, memory linear in n (bytes of K per particle roughly constant).
-Sizes above a solver's budget (``BUDGET``) are skipped, with a row that says so; the committed
-full run set VOXSINTER_BENCH_LPR_AMG_MAX=2000, leaving AMG at 10,000 out (48 s per solve in 696
-iterations when it was last measured, 2026-12-13 morning), and quick mode runs no iterative
-solver at 10,000. Solves over 5 s are not repeated. Timings are from a 2-core machine; MKL
-uses both cores.
+Sizes above a solver's budget (``BUDGET``) are skipped, with a row that says so: AMG stops at
+2,000 particles unless ``--amg-max N`` raises it (at 10,000 it took 48 s per solve in 696
+iterations when last measured, 2026-12-13 morning; the committed full run leaves it out), and
+quick mode runs no iterative solver at 10,000. Solves over 5 s are not repeated. Timings are from
+a 2-core machine; MKL uses both cores, OpenBLAS one thread when this script runs alone (the
+counts are set before numpy loads; in the suite numpy is loaded by then and keeps its default).
+Writes lpr.csv and lpr_time_per_step.png.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import importlib.util
 import os
 import sys
 import time
-from pathlib import Path
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # 2 shared cores: BLAS threads only thrash
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", str(os.cpu_count()))  # PARDISO: what a user gets
+from ._common import Run, context, headless, parser, set_thread_defaults
 
-import numpy as np
-
-if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks._common import RESULTS
+# numpy is imported inside the functions: run alone, main() sets the thread counts first
+THREADS = dict(
+    OPENBLAS_NUM_THREADS=1,  # 2 shared cores: BLAS threads only thrash
+    OMP_NUM_THREADS=1,
+    MKL_NUM_THREADS=os.cpu_count(),  # PARDISO on every core
+)
 
 # max particles tried per solver: SuperLU took 15 s at 10,000; block-Jacobi CG and AMG need
 # 700-4,000 iterations on these near-mechanism networks (48 s for AMG at 10,000), so 100,000
-# would take most of an hour each and is not tried
-BUDGET = {"pardiso": 120_000, "superlu": 20_000, "cg": 20_000, "amg": 20_000}
-if os.environ.get("VOXSINTER_BENCH_LPR_AMG_MAX"):  # to leave the slowest AMG solves out
-    BUDGET["amg"] = int(os.environ["VOXSINTER_BENCH_LPR_AMG_MAX"])
+# would take most of an hour each and is not tried; AMG stops at 2,000 unless asked for more
+BUDGET = {"pardiso": 120_000, "superlu": 20_000, "cg": 20_000, "amg": 2_000}
 
 
 def solvers():
@@ -67,6 +65,8 @@ def peak_rss_gb():
 
 
 def standin(n, rng=0):
+    import numpy as np
+
     rng = np.random.default_rng(rng)
     k = max(2, round(n ** (1 / 3)))
     h = 1.2 / k
@@ -90,7 +90,9 @@ def compact_for(n, *, allow_pack=True):
 
 def time_step(compact, solver, repeats):
     """Median seconds of (contacts, assembly, solve) and the last solution."""
-    from voxsinter.core.contacts import find_contacts
+    import numpy as np
+
+    import voxsinter as vs
     from voxsinter.sintering import lpr as L
 
     prob = L._Problem(
@@ -108,7 +110,7 @@ def time_step(compact, solver, repeats):
     tc, ta, ts, sols = [], [], [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        c = find_contacts(compact.centers, compact.radii, skin=skin)
+        c = vs.find_contacts(compact.centers, compact.radii, skin=skin)
         tc.append(time.perf_counter() - t0)
         sol = prob.velocities(compact.centers, compact.radii, c.i, c.j)
         ta.append(sol.assembly_seconds)
@@ -139,6 +141,7 @@ def lpr_system(compact):
 
 
 def dense_lu_seconds(compact, repeats=1):
+    import numpy as np
     import scipy.linalg as sla
 
     K, b = lpr_system(compact)
@@ -152,8 +155,13 @@ def dense_lu_seconds(compact, repeats=1):
     return float(np.median(times)), A.nbytes
 
 
-def main(quick: bool = False) -> list[dict]:
-    RESULTS.mkdir(parents=True, exist_ok=True)
+def run(ctx: Run, amg_max: int | None = None) -> list[dict]:
+    """The benchmark; ``amg_max``: the largest size tried with AMG (default ``BUDGET["amg"]``)."""
+    set_thread_defaults(**THREADS)  # as before this script's first import of numpy, if run alone
+    import voxsinter as vs
+
+    budget = dict(BUDGET, **({} if amg_max is None else {"amg": amg_max}))
+    quick = ctx.quick
     sizes = [1_000, 10_000] if quick else [1_000, 10_000, 100_000]
     repeats = 1 if quick else 3
     rows: list[dict] = []
@@ -184,7 +192,7 @@ def main(quick: bool = False) -> list[dict]:
         comp, source = compact_for(n)
         for solver in solvers():
             slow_iterative = solver in ("cg", "amg") and comp.n > 5000
-            if comp.n > BUDGET[solver] or (quick and slow_iterative):
+            if comp.n > budget[solver] or (quick and slow_iterative):
                 add(
                     f"lpr_step_{solver}_n{n}",
                     float("nan"),
@@ -216,9 +224,7 @@ def main(quick: bool = False) -> list[dict]:
             add(f"peak_rss_after_{solver}_n{n}", peak_rss_gb(), "GB", n=comp.n, solver=solver)
             best[(n, solver)] = total
         # memory of K: 36 doubles + 1 index per block, blocks = free particles + 2 * contacts
-        from voxsinter.core.contacts import find_contacts
-
-        cc = find_contacts(comp.centers, comp.radii)
+        cc = vs.find_contacts(comp.centers, comp.radii)
         blocks = comp.n + 2 * len(cc)
         add(
             f"lpr_K_bytes_per_particle_n{n}",
@@ -268,7 +274,7 @@ def main(quick: bool = False) -> list[dict]:
         ratio = mem[-1]["value"] / mem[0]["value"]
         add("lpr_K_memory_growth_ratio", ratio, "x", target="<= 1.5", passed=bool(ratio <= 1.5))
 
-    path = RESULTS / ("lpr_quick.csv" if quick else "lpr.csv")
+    path = ctx.file("csv")
     keys = sorted(
         {k for r in rows for k in r},
         key=lambda k: (k not in ("name", "value", "unit", "target", "passed"), k),
@@ -277,12 +283,13 @@ def main(quick: bool = False) -> list[dict]:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    _figure(rows, quick)
+    _figure(rows, ctx.file("png", "time_per_step"))
     return rows
 
 
-def _figure(rows, quick):
+def _figure(rows, path):
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -306,12 +313,25 @@ def _figure(rows, quick):
     ax.legend(fontsize=8)
     ax.set_title("LPR: contacts + assembly + solve per step")
     fig.tight_layout()
-    fig.savefig(RESULTS / f"lpr_time_per_step{'_quick' if quick else ''}.png", dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
+def main(argv=None) -> int:
+    ap = parser(__doc__, __file__)
+    ap.add_argument(
+        "--amg-max",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"largest size tried with the AMG solver (default {BUDGET['amg']})",
+    )
+    args = ap.parse_args(argv)
+    set_thread_defaults(**THREADS)
+    headless()
+    run(context(args, __file__), amg_max=args.amg_max)
+    return 0
+
+
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="1,000 and 10,000 particles only")
-    args = parser.parse_args()
-    main(quick=args.quick)
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """Benchmark: the anatomy of the LPR direct solve (why 100,000 particles miss 15 s per step).
 
-    python benchmarks/bench_lpr_factor.py [--quick]
+    python -m benchmarks.bench_lpr_factor [--quick | --tiny] [--out DIR]
 
 For green compacts of n = 1,000 to 100,000 particles (``vs.pack``; quick mode: 1,000 and
 10,000) it builds the LPR system K of one step (the defaults of ``lpr_velocities``: mu_n 0.1,
@@ -19,28 +19,20 @@ numpy's BLAS) bounds what any supernodal factorisation can reach: flops / rate i
 the factorisation time whatever the solver library. The exponents of flops and of nnz(L) in n
 are fitted over the sizes run.
 
-Writes benchmarks/results/lpr_factor.csv (``_quick`` in quick mode) and lpr_factor.png.
+Writes lpr_factor.csv and lpr_factor.png. ``--tiny``: 300 and 1,000 particles.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
 import time
-from pathlib import Path
-
-os.environ.setdefault("MKL_NUM_THREADS", str(os.cpu_count()))
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, print_rows, tiny, write_csv  # noqa: E402
-from benchmarks.bench_lpr import lpr_system  # noqa: E402
+from ._common import Run, print_rows, script_main, set_thread_defaults
+from .bench_lpr import lpr_system
 
 TARGET_100K = 15.0  # s per step (issue 6)
 
@@ -132,7 +124,7 @@ def fit_exponent(n, y) -> float:
     return float(np.polyfit(np.log(n), np.log(y), 1)[0])
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import importlib.util
 
     import matplotlib
@@ -140,19 +132,20 @@ def main(quick: bool = False) -> list[dict]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sfx = "_quick" if quick else ""
+    set_thread_defaults(MKL_NUM_THREADS=os.cpu_count())  # PARDISO on every core
+    quick, tiny = ctx.quick, ctx.tiny
     rows: list[dict] = []
     if importlib.util.find_spec("pypardiso") is None:
         rows.append(dict(name="pypardiso not installed: nothing measured", value=0, unit=""))
-        write_csv(f"lpr_factor{sfx}", rows)
+        ctx.write_csv(rows)
         print_rows(rows)
         return rows
     sizes = (
         (300, 1000)
-        if tiny()
+        if tiny
         else ((1000, 10_000) if quick else (1000, 3000, 10_000, 30_000, 100_000))
     )
-    rate = dense_rate(1500 if tiny() else 4000)
+    rate = dense_rate(1500 if tiny else 4000)
     rows.append(dict(name="dense float64 matrix product, all cores", value=rate, unit="GFLOP/s"))
     got = []
     for n_req in sizes:
@@ -184,7 +177,7 @@ def main(quick: bool = False) -> list[dict]:
         dict(name="exponent of factorisation flops in n", value=fit_exponent(ns, flops), unit=""),
         dict(name="exponent of nnz(L) in n", value=fit_exponent(ns, nnzl), unit=""),
     ]
-    if not quick and not tiny():
+    if not quick:
         n, a = got[-1]
         floor = a["mflop"] * 1e6 / rate / 1e9
         rows.append(
@@ -196,7 +189,7 @@ def main(quick: bool = False) -> list[dict]:
                 passed=bool(floor < TARGET_100K),
             )
         )
-    write_csv(f"lpr_factor{sfx}", rows)
+    ctx.write_csv(rows)
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for key, lab in (("analysis_s", "analysis"), ("factor_s", "numeric factorisation"),
@@ -215,13 +208,15 @@ def main(quick: bool = False) -> list[dict]:
     ax[1].grid(alpha=0.3, which="both")
     fig.suptitle(f"LPR system, MKL PARDISO on this machine (dense rate {rate:.0f} GFLOP/s)")
     fig.tight_layout()
-    fig.savefig(RESULTS / f"lpr_factor{sfx}.png", dpi=120)
+    fig.savefig(ctx.file("png"), dpi=120)
     plt.close(fig)
     print_rows(rows)
     return rows
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="1,000 and 10,000 particles")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

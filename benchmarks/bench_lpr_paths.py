@@ -1,6 +1,6 @@
 """LPR against isotropic sintering: Sbar_SS vs V_V^S paths, green to 0.95 (issue 6).
 
-    python benchmarks/bench_lpr_paths.py [--quick]
+    python -m benchmarks.bench_lpr_paths [--quick | --tiny] [--out DIR] [--reanalyse]
 
 The reference study could not ask whether rearrangement changes how agglomerated compacts
 densify (800 particles at most). Here, on one green compact of about 5,000 spheres (``vs.pack``,
@@ -33,25 +33,19 @@ departure. mu_t 0.01 and 0.1 differ by < 0.0003. dt check: 1.7e-5. (With the RVE
 [0.2, 1.2]^3 and a bounding-box stop, the agglomerated runs had peaked at 0.909: the compact's
 looser surface layer entered the RVE.)
 
-Writes benchmarks/results/lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and
-lpr_paths.png (the six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a
-300-sphere dt check, files with a ``_quick`` suffix.
+Writes lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and lpr_paths.png (the
+six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a 300-sphere dt check (in
+benchmarks/results/quick/); ``--tiny``: 150 spheres, paths to 0.70.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, print_rows, tiny, write_csv  # noqa: E402
+from ._common import Run, context, headless, parser, print_rows
 
 TARGET_SECONDS = 600.0
 MU_N = 0.1
@@ -81,9 +75,8 @@ def _agglomerated(c, seed):
 def _iso_path(c, until):
     """(vv, Sbar_SS) of the isotropic radius-growth path (exact measures), green first."""
     import voxsinter as vs
-    from voxsinter.measure.spheres.exact import exact_measures
 
-    g = exact_measures(c)
+    g = vs.exact_measures(c)
     cu = vs.densification_curve(c, vv=np.linspace(g.vv, until, 25)[1:], sphere_method="exact")
     vv = np.r_[g.vv, cu.column("spheres_vv")]
     sss = np.r_[g.sss, cu.column("spheres_sss")]
@@ -96,7 +89,7 @@ def _lpr_path(c, mu_t, until, max_move):
 
     t0 = time.perf_counter()
     run = vs.sinter_lpr(
-        c, mu_n=MU_N, mu_t=mu_t, until_vv=until, max_move=max_move, measure="exact", rng=0
+        c, mu_n=MU_N, mu_t=mu_t, until_vv=until, max_move=max_move, sphere_method="exact", rng=0
     )
     sec = time.perf_counter() - t0
     vv = np.array([s.vv for s in run.states])
@@ -148,13 +141,13 @@ def _compare(rows, label, vv, sss, iso, sigma, grid):
     )
 
 
-def _load_previous(sfx):
-    """LPR paths and timing rows of an earlier full run (for ``--reanalyse``)."""
+def _load_previous(ctx: Run):
+    """LPR paths and timing rows of an earlier run in the same folder (for ``--reanalyse``)."""
     import csv
 
-    with open(RESULTS / f"lpr_paths_curves{sfx}.csv", newline="") as fh:
+    with open(ctx.file("csv", "curves"), newline="") as fh:
         curves = [r for r in csv.DictReader(fh) if r["path"].startswith("LPR")]
-    with open(RESULTS / f"lpr_paths{sfx}.csv", newline="") as fh:
+    with open(ctx.file("csv"), newline="") as fh:
         old = list(csv.DictReader(fh))
     keep = [
         r
@@ -171,7 +164,7 @@ def _load_previous(sfx):
     return {k: np.array(v).T for k, v in paths.items()}, keep
 
 
-def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
+def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
     """Run the benchmark; ``reanalyse``: reuse the LPR paths and timings of the last run and
     recompute only the isotropic paths, their seed spread and the comparison."""
     import matplotlib
@@ -179,11 +172,11 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sfx = "_quick" if quick else ""
-    n = 150 if tiny() else (400 if quick else 5000)
-    until = 0.7 if tiny() else (0.75 if quick else 0.95)
+    quick, tiny = ctx.quick, ctx.tiny
+    n = 150 if tiny else (400 if quick else 5000)
+    until = 0.7 if tiny else (0.75 if quick else 0.95)
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
-    seeds = (1, 2) if quick or tiny() else (1, 2, 3, 4, 5, 6)
+    seeds = (1, 2) if quick else (1, 2, 3, 4, 5, 6)
     rows: list[dict] = []
     curves: list[dict] = []
 
@@ -232,7 +225,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     )
 
     # ---- the four LPR runs ------------------------------------------------------------------
-    previous, timing = _load_previous(sfx) if reanalyse else ({}, [])
+    previous, timing = _load_previous(ctx) if reanalyse else ({}, [])
     rows += [r for r in timing if not r["name"].startswith("dt ")]
     for kind in ("plain", "agglomerated"):
         for mu_t in MU_TS:
@@ -321,7 +314,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     if reanalyse:
         rows += [r for r in timing if r["name"].startswith("dt ")]
     else:
-        small = _pack(150 if tiny() else (300 if quick else 1500), 4)
+        small = _pack(150 if tiny else (300 if quick else 1500), 4)
         a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
         b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
         lo = max(a[0][0], b[0][0])
@@ -336,7 +329,7 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
             )
         )
 
-    write_csv(f"lpr_paths_curves{sfx}", curves)
+    ctx.write_csv(curves, "curves")
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [3, 2]})
     styles = {
         "isotropic, plain": ("k", "-"),
@@ -377,21 +370,27 @@ def main(quick: bool = False, reanalyse: bool = False) -> list[dict]:
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(RESULTS / f"lpr_paths{sfx}.png", dpi=130)
+    fig.savefig(ctx.file("png"), dpi=130)
     plt.close(fig)
 
-    write_csv(f"lpr_paths{sfx}", rows)
+    ctx.write_csv(rows)
     print_rows(rows)
     return rows
 
 
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="400 spheres, paths to 0.75")
+def main(argv=None) -> int:
+    ap = parser(__doc__, __file__)
     ap.add_argument(
         "--reanalyse",
         action="store_true",
-        help="reuse the LPR paths and timings of the last run; redo the isotropic side",
+        help="reuse the LPR paths and timings of the last run (same folder); redo the isotropic "
+        "side",
     )
-    args = ap.parse_args()
-    main(quick=args.quick, reanalyse=args.reanalyse)
+    args = ap.parse_args(argv)
+    headless()
+    run(context(args, __file__), reanalyse=args.reanalyse)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,7 +1,8 @@
 """Benchmark of vs.pack: run times, density and overlap table, PoreSpy side by side.
 
-Writes benchmarks/results/packing.csv (one row per measured value) and
-benchmarks/results/packing_times.png, packing_table.png.
+    python -m benchmarks.bench_packing [--quick | --tiny] [--out DIR]
+
+Writes packing.csv (one row per measured value), packing_times.png and packing_table.png.
 
 Sections
 --------
@@ -22,12 +23,11 @@ Sections
    every chunk against none, the checkpoint file half-way, and a packing stopped half-way and
    resumed against an uninterrupted one (must be bit-identical).
 
-Usage: ``python benchmarks/bench_packing.py [--quick]``. Timings depend on the machine's load.
+Timings depend on the machine's load.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import os
@@ -38,10 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks._common import RESULTS
+from ._common import Run, script_main
 
 
 def _row(name, value, unit, target=None, passed=None, **extra):
@@ -99,9 +96,10 @@ def _porespy(n_target, seed=1):
     }
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import voxsinter as vs
 
+    quick = ctx.quick
     rows: list[dict] = []
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows.append(_row("load_average_1min", load, "", cpus=os.cpu_count()))
@@ -230,7 +228,7 @@ def main(quick: bool = False) -> list[dict]:
         )
 
     rows += _checkpoint_rows(vs, 14301 if quick else 100000)
-    _write(rows, table, p, quick)
+    _write(ctx, rows, table, p)
     _print(rows)
     return rows
 
@@ -260,7 +258,7 @@ def _checkpoint_rows(vs, n, seed=3):
         chunks = -(-n // packing._CHUNK)
         try:
             vs.pack(
-                n, rng=seed, checkpoint=path, checkpoint_every=1e9, _stop=StopHalfWay(chunks // 2)
+                n, rng=seed, checkpoint=path, checkpoint_every=1e9, stop=StopHalfWay(chunks // 2)
             )
         except KeyboardInterrupt:
             pass
@@ -291,14 +289,13 @@ def _checkpoint_rows(vs, n, seed=3):
     ]
 
 
-def _write(rows, table, p, quick):
-    RESULTS.mkdir(parents=True, exist_ok=True)
+def _write(ctx, rows, table, p):
     keys = []
     for r in rows:
         keys += [k for k in r if k not in keys]
     from voxsinter.core.atomic import atomic_path
 
-    with atomic_path(RESULTS / "packing.csv") as tmp, open(tmp, "w", newline="") as fh:
+    with atomic_path(ctx.file("csv")) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for r in rows:
@@ -322,10 +319,10 @@ def _write(rows, table, p, quick):
     ax.loglog(ns, deps[0][1] * ns / ns[0], ":", color="grey", label="linear in n")
     ax.set_xlabel("particles requested n")
     ax.set_ylabel("seconds (median)")
-    ax.set_title("vs.pack, CV 0.24, 0.5% overlap" + (" (quick)" if quick else ""))
+    ax.set_title("vs.pack, CV 0.24, 0.5% overlap" + (" (quick)" if ctx.quick else ""))
     ax.legend()
     fig.tight_layout()
-    with atomic_path(RESULTS / "packing_times.png") as tmp:
+    with atomic_path(ctx.file("png", "times")) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
@@ -351,7 +348,7 @@ def _write(rows, table, p, quick):
     ax.set_ylabel("green density in RVE")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(RESULTS / "packing_table.png") as tmp:
+    with atomic_path(ctx.file("png", "table")) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
@@ -366,7 +363,9 @@ def _print(rows):
         print(f"{r['name']:52s} {vs_} {r['unit']:>4s} {t:>8s} {ok}")
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small sizes only (well under a minute)")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """How cost grows with size (issue 9, item 4), with fitted log-log exponents.
 
-    python benchmarks/bench_scaling.py [--quick]
+    python -m benchmarks.bench_scaling [--quick | --tiny] [--out DIR] [--lpr-only]
 
 * Packing ``vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1)``: time and peak memory against n
   (full: 10^3, 3 10^3, 10^4, 10^5 and 10^6 when the 10^5 run predicts it takes under 10 minutes,
@@ -22,14 +22,13 @@
 * Exact measures ``vs.sphere_measures(c, method="exact")`` against n.
 
 The exponent p of t ~ size^p is a least-squares line through (log size, log t). Writes
-benchmarks/results/scaling.csv and scaling.png. ``VOXSINTER_BENCH_TINY=1``: a few seconds.
+scaling.csv and scaling.png. ``--tiny``: a few seconds. ``--lpr-only``: redo only the LPR stage
+(at the sizes of the mode) and replace its rows in the scaling.csv of the same folder.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -40,11 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, timed, tiny, write_csv  # noqa: E402
+from ._common import Run, context, headless, parser, timed
 
 MILLION_BUDGET = 600.0  # run the 10^6 packing only when predicted below this (s)
 LPR_BUDGET = 600.0  # skip an LPR size whose steps are predicted to take longer (s)
@@ -74,8 +69,8 @@ print("RESULT " + json.dumps(dict(seconds=statistics.median(times), warmup=warm,
 """
 
 
-def settings(quick: bool) -> dict:
-    if tiny():
+def settings(ctx: Run) -> dict:
+    if ctx.tiny:
         return dict(
             pack=(200, 400),
             million=False,
@@ -85,7 +80,7 @@ def settings(quick: bool) -> dict:
             vox_n=400,
             lpr_steps=2,
         )
-    if quick:
+    if ctx.quick:
         return dict(
             pack=(1000, 3000, 10000),
             million=False,
@@ -107,13 +102,10 @@ def settings(quick: bool) -> dict:
 
 
 def pack_child(n: int, out: str | None, repeats: int) -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(HERE.parent) + os.pathsep + env.get("PYTHONPATH", "")
     proc = subprocess.run(
         [sys.executable, "-c", _CHILD, str(n), out or "", str(repeats)],
         capture_output=True,
         text=True,
-        env=env,
         check=False,
     )
     line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")), None)
@@ -316,7 +308,6 @@ def bench_voxelize(cfg, compact) -> list[dict]:
 
 def bench_lpr(cfg, compacts) -> list[dict]:
     import voxsinter as vs
-    from voxsinter.sintering.lpr import LPRBoundaryWarning
 
     rows, sizes, secs = [], [], []
     for n in cfg["lpr"]:
@@ -335,13 +326,13 @@ def bench_lpr(cfg, compacts) -> list[dict]:
                 )
                 continue
         run = vs.sinter_lpr(
-            c, lazy=True, max_steps=cfg["lpr_steps"], measure="mc", n_points=1000, rng=0
+            c, lazy=True, max_steps=cfg["lpr_steps"], sphere_method="mc", n_points=1000, rng=0
         )
         steps = []
         for _ in range(cfg["lpr_steps"]):
             t0 = time.perf_counter()
             with warnings.catch_warnings():  # small boxes: the outer boundary nears the RVE
-                warnings.simplefilter("ignore", LPRBoundaryWarning)
+                warnings.simplefilter("ignore", vs.LPRBoundaryWarning)
                 st = run.step()
             steps.append((time.perf_counter() - t0, st))
         later = statistics.median(s[0] for s in steps[1:])
@@ -464,10 +455,10 @@ def plot(rows, path: Path) -> None:
     plt.close(fig)
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import voxsinter as vs
 
-    cfg = settings(quick)
+    cfg = settings(ctx)
     rows: list[dict] = []
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -484,28 +475,28 @@ def main(quick: bool = False) -> list[dict]:
             summary=False,
         )
     )
-    write_csv("scaling", rows)
-    plot(rows, RESULTS / "scaling.png")
+    ctx.write_csv(rows)
+    plot(rows, ctx.file("png"))
     for r in rows:
         v = r["value"]
         print(f"{r['name'][:66]:66s} {v:12.4g} {r.get('unit', '')}")
     return rows
 
 
-def lpr_only() -> list[dict]:
-    """Redo only the LPR stage of the full mode and replace its rows in results/scaling.csv."""
+def lpr_only(ctx: Run) -> list[dict]:
+    """Redo only the LPR stage and replace its rows in the scaling.csv of ``ctx``'s folder."""
     import csv
 
     import voxsinter as vs
 
-    cfg = settings(False)
+    cfg = settings(ctx)
     with tempfile.TemporaryDirectory() as tmp:
         compacts = {}
         for n in cfg["lpr"]:
             compacts[n] = Path(tmp) / f"pack_{n}.npz"
             vs.pack(n, cv=0.24, mean_overlap=0.005, rng=1).save(compacts[n])
         new = bench_lpr(cfg, compacts)
-    with open(RESULTS / "scaling.csv", newline="") as fh:
+    with open(ctx.file("csv"), newline="") as fh:
         old = [
             {k: v for k, v in r.items() if v != ""}
             for r in csv.DictReader(fh)
@@ -518,22 +509,26 @@ def lpr_only() -> list[dict]:
             except ValueError:
                 pass
     rows = old + new
-    write_csv("scaling", rows)
-    plot(rows, RESULTS / "scaling.png")
+    ctx.write_csv(rows)
+    plot(rows, ctx.file("png"))
     for r in new:
         print(f"{r['name'][:66]:66s} {r['value']:12.4g} {r.get('unit', '')}")
     return rows
 
 
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--quick", action="store_true")
+def main(argv=None) -> int:
+    ap = parser(__doc__, __file__)
     ap.add_argument(
         "--lpr-only",
         action="store_true",
-        help="rerun only the LPR stage (full sizes) and update results/scaling.csv",
+        help="rerun only the LPR stage and update the scaling.csv of the results folder",
     )
-    args = ap.parse_args()
-    lpr_only() if args.lpr_only else main(quick=args.quick)
+    args = ap.parse_args(argv)
+    headless()
+    ctx = context(args, __file__)
+    lpr_only(ctx) if args.lpr_only else run(ctx)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

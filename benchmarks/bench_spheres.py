@@ -13,13 +13,12 @@ exact vertical lines), and the two peers that separate the gains: ``mc-lines`` a
 numba kernels (compile time reported apart).
 
 Rows: name, value, unit (and target, passed where the issue names one) plus context columns.
-Run ``python benchmarks/bench_spheres.py [--quick]``; writes benchmarks/results/spheres.csv and
-benchmarks/results/spheres_error_time.png (``spheres_quick.*`` with ``--quick``).
+Run ``python -m benchmarks.bench_spheres [--quick | --tiny] [--out DIR]``; writes spheres.csv
+and spheres_error_time.png. ``--tiny``: a 2,000-sphere stand-in, small budgets, no targets.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import math
@@ -31,13 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
+import voxsinter as vs
 
-import voxsinter as vs  # noqa: E402
-from benchmarks._common import RESULTS, tiny  # noqa: E402
-from voxsinter.core.reference import simple_cubic, simple_cubic_measures  # noqa: E402
+from ._common import Run, script_main
 
 FIELDS = ("vv", "sv_sv", "sv_ss")
 METHODS = {  # label -> (method, volume)
@@ -59,10 +54,10 @@ def _stand_in(n):
     return vs.Compact(c, r)
 
 
-def _rve(quick: bool):
+def _rve(tiny: bool):
     """The 14,301-sphere green RVE (packed once, cached) and a note on how it was made."""
-    if tiny():
-        return _stand_in(2000), "Boolean-model stand-in, 2000 spheres (VOXSINTER_BENCH_TINY)"
+    if tiny:
+        return _stand_in(2000), "Boolean-model stand-in, 2000 spheres (--tiny)"
     try:  # the cache is keyed by the packing code, so a changed packer packs afresh
         import voxsinter.packing.deposition as packing
 
@@ -119,7 +114,8 @@ def _at_time(times, errs, t):
     return float(np.exp(np.interp(x, lt, le))), False
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
+    quick, tiny = ctx.quick, ctx.tiny
     rows: list[dict] = []
     load = os.getloadavg()[0]
     budgets = (
@@ -131,11 +127,11 @@ def main(quick: bool = False) -> list[dict]:
     n_ref = 2 * 10**6 if quick else 5 * 10**7
     n_target = 10**6 if quick else 4 * 10**6
     max_reps = 1 if quick else 3
-    if tiny():
+    if tiny:
         budgets, peer_max, n_ref, n_target = [20_000, 60_000], 60_000, 200_000, 60_000
 
-    sc = simple_cubic(0.6)
-    rve, note = _rve(quick)
+    sc = vs.simple_cubic(0.6)
+    rve, note = _rve(tiny)
     rows.append(
         dict(
             name="rve spheres in the box",
@@ -170,7 +166,7 @@ def main(quick: bool = False) -> list[dict]:
     curves = {}
     for case, comp in (("sc", sc), ("rve", rve)):
         if case == "sc":
-            ref = simple_cubic_measures(0.6)
+            ref = vs.simple_cubic_measures(0.6)
             ref_note = "closed form"
         else:
             ref, t_ref = _run(comp, "qmc", n_ref, 999)
@@ -257,7 +253,7 @@ def main(quick: bool = False) -> list[dict]:
     # ---- V_V^S alone (setup + the volume estimator only): the like-for-like comparison
     vv_curves = {}
     for case, comp in (("sc", sc), ("rve", rve)):
-        ref_vv = simple_cubic_measures(0.6).vv if case == "sc" else ref_rve.vv
+        ref_vv = vs.simple_cubic_measures(0.6).vv if case == "sc" else ref_rve.vv
         for label in METHODS:
             pts = []
             for n in budgets:
@@ -360,35 +356,32 @@ def main(quick: bool = False) -> list[dict]:
                     row.update(target=">= 5", passed=bool(e_mc / e_q >= 5))
                 rows.append(row)
     for r in rows:
-        if tiny():  # a smoke run on a small stand-in: the issue's targets do not apply
+        if tiny:  # a smoke run on a small stand-in: the issue's targets do not apply
             r.pop("target", None)
             r.pop("passed", None)
         r.setdefault("load_avg_1min", load)
         r.setdefault("quick", quick)
         r.setdefault("rve_source", note)
 
-    tag = "_quick" if quick else ""
-    _write(rows, tag)
-    _plot(curves, vv_curves, tag)
+    _write(rows, ctx.file("csv"))
+    _plot(curves, vv_curves, ctx.file("png", "error_time"))
     _print(rows)
     return rows
 
 
-def _write(rows, tag):
-    RESULTS.mkdir(parents=True, exist_ok=True)
+def _write(rows, path):
     keys = ["name", "value", "unit", "target", "passed"]
     for r in rows:
         keys += [k for k in r if k not in keys]
     from voxsinter.core.atomic import atomic_path
 
-    path = RESULTS / f"spheres{tag}.csv"
     with atomic_path(path, suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
 
 
-def _plot(curves, vv_curves, tag):
+def _plot(curves, vv_curves, path):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -437,7 +430,7 @@ def _plot(curves, vv_curves, tag):
     fig.tight_layout()
     from voxsinter.core.atomic import atomic_path
 
-    with atomic_path(RESULTS / f"spheres_error_time{tag}.png", suffix=".png") as tmp:
+    with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
@@ -452,7 +445,9 @@ def _print(rows):
         )
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small budgets (well under a minute)")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """Numerical stability sweep (issue 9, item 5): a pass table with the worst residuals.
 
-    python benchmarks/bench_stress.py [--quick]
+    python -m benchmarks.bench_stress [--quick | --tiny] [--out DIR]
 
 1. LPR solver over mu_t / mu_n = 10^-6 .. 10^6 (mu_n = 1) with the "direct", "cg" and "amg"
    solvers on a small packed compact. Each solve is checked *independently of the solver*: from
@@ -18,7 +18,7 @@
    chain's spin about its axis at rest (|w_x| R / V0 <= 1e-6), and in each floating pair the
    closed form of a free pair: relative normal velocity -V0, so the force vanishes
    (|dv.e + V0| / V0 <= 1e-8). One ``sinter_lpr`` step of each scene must stay finite too.
-3. Pair geometry (``voxsinter.core.geometry.pair_geometry``) near tangency, D = R_i + R_j - eps, and
+3. Pair geometry (``vs.pair_geometry``) near tangency, D = R_i + R_j - eps, and
    near containment, D = |R_i - R_j| +- eps, for eps = 10^-1 .. 10^-15 and 0, against a 60-digit
    mpmath evaluation of the same float inputs (contact area, cap heights, lens volume). Pass:
    every field finite and >= 0, and relative error <= 1e-12 or, failing that, an absolute error
@@ -30,13 +30,11 @@
    10^6: exact and mc (same ``rng``). Reported as the relative change and the number of digits
    that survive; pass: exact below 1e-6 relative, mc below a tenth of its own standard error.
 
-Writes benchmarks/results/stress.csv, stress.md (the pass table) and stress.png.
-``VOXSINTER_BENCH_TINY=1``: a few seconds.
+Writes stress.csv, stress.md (the pass table) and stress.png. ``--tiny``: a few seconds.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import multiprocessing as mp
 import sys
@@ -46,19 +44,15 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, tiny, write_csv  # noqa: E402
+from ._common import Run, script_main
 
 EQ_BOUND = 1e-6
 GEOM_BOUND = 1e-12
 EXACT_SHIFT_BOUND = 1e-6
 
 
-def settings(quick: bool) -> dict:
-    if tiny():
+def settings(ctx: Run) -> dict:
+    if ctx.tiny:
         return dict(
             n_lpr=150,
             ratios=(1e-6, 1.0, 1e6),
@@ -68,7 +62,7 @@ def settings(quick: bool) -> dict:
             n_shift=150,
             mc_points=20_000,
         )
-    if quick:
+    if ctx.quick:
         return dict(
             n_lpr=300,
             ratios=tuple(10.0**k for k in range(-6, 7, 2)),
@@ -126,12 +120,12 @@ def _finite(sol) -> bool:
 
 
 def _solve_case(c, ratio, solver) -> dict:
-    from voxsinter.sintering.lpr import LPRSolveError, lpr_velocities
+    import voxsinter as vs
 
     t0 = time.perf_counter()
     try:
-        sol = lpr_velocities(c, mu_n=1.0, mu_t=ratio, solver=solver)
-    except LPRSolveError as exc:
+        sol = vs.lpr_velocities(c, mu_n=1.0, mu_t=ratio, solver=solver)
+    except vs.LPRSolveError as exc:
         return dict(
             value=float("nan"),
             outcome=f"raised LPRSolveError: {str(exc)[:80]}",
@@ -256,14 +250,13 @@ def degenerate_scenes() -> dict:
 def degenerate(cfg) -> list[dict]:
     import voxsinter as vs
     from voxsinter.sintering._lpr_assembly import relative_velocity
-    from voxsinter.sintering.lpr import LPRBoundaryWarning, LPRSolveError, lpr_velocities
 
     rows = []
     for label, c in degenerate_scenes().items():
         checks, worst = [], 0.0
         try:
-            sol = lpr_velocities(c, v0="constant", rate=1.0)
-        except LPRSolveError as exc:
+            sol = vs.lpr_velocities(c, v0="constant", rate=1.0)
+        except vs.LPRSolveError as exc:
             rows.append(
                 dict(
                     name=f"degenerate: {label}",
@@ -300,10 +293,16 @@ def degenerate(cfg) -> list[dict]:
             worst = max(worst, err)
             checks.append(("free pairs approach at V0 (<= 1e-8)", err <= 1e-8 and len(sol.i) == 2))
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", LPRBoundaryWarning)
+            warnings.simplefilter("ignore", vs.LPRBoundaryWarning)
             try:
                 run = vs.sinter_lpr(
-                    c, v0="constant", max_steps=2, until_vv=1.0, measure="mc", n_points=1000, rng=0
+                    c,
+                    v0="constant",
+                    max_steps=2,
+                    until_vv=1.0,
+                    sphere_method="mc",
+                    n_points=1000,
+                    rng=0,
                 )
                 last = run.last.compact
                 step_ok = bool(
@@ -311,7 +310,7 @@ def degenerate(cfg) -> list[dict]:
                     and np.all(np.isfinite(last.radii))
                     and math.isfinite(run.last.vv)
                 )
-            except LPRSolveError:
+            except vs.LPRSolveError:
                 step_ok = False
         checks.append(("sinter_lpr step finite", step_ok))
         rows.append(
@@ -336,7 +335,7 @@ def degenerate(cfg) -> list[dict]:
 
 
 def _oracle(ri: float, rj: float, d: float) -> dict:
-    """60-digit pair geometry of the float inputs (MODEL.md section 6 definitions)."""
+    """60-digit pair geometry of the float inputs (definitions of docs/model.md section 6)."""
     import mpmath as mp
 
     with mp.workdps(60):
@@ -358,7 +357,7 @@ def _oracle(ri: float, rj: float, d: float) -> dict:
 
 
 def geometry_sweep(cfg) -> tuple[list[dict], list[dict]]:
-    from voxsinter.core.geometry import pair_geometry
+    import voxsinter as vs
 
     pairs = ((0.1, 0.1), (0.1, 0.05), (1.0, 1e-3))
     cases = []
@@ -372,7 +371,7 @@ def geometry_sweep(cfg) -> tuple[list[dict], list[dict]]:
     for regime, ri, rj, eps, d in cases:
         if d < 0:
             continue
-        g = pair_geometry(ri, rj, d)
+        g = vs.pair_geometry(ri, rj, d)
         ref = _oracle(ri, rj, d)
         # what one rounding of D (an ulp of R_i + R_j) can change each field by
         ulp = math.ulp(ri + rj)
@@ -555,25 +554,24 @@ def plot(lpr_rows, geom_detail, path: Path) -> None:
     plt.close(fig)
 
 
-def main(quick: bool = False) -> list[dict]:
-    cfg = settings(quick)
+def run(ctx: Run) -> list[dict]:
+    cfg = settings(ctx)
     lpr = lpr_sweep(cfg)
     deg = degenerate(cfg)
     geom, geom_detail = geometry_sweep(cfg)
     shift = translation(cfg)
     rows = lpr + deg + geom + shift + geom_detail
-    write_csv("stress", rows)
+    ctx.write_csv(rows)
     table = pass_table(rows)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "stress.md").write_text("# Stress: numerical stability pass table\n\n" + table)
-    plot(lpr, geom_detail, RESULTS / "stress.png")
+    ctx.file("md").write_text("# Stress: numerical stability pass table\n\n" + table)
+    plot(lpr, geom_detail, ctx.file("png"))
     print(table)
     return rows
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--quick", action="store_true")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

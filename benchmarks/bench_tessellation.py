@@ -1,7 +1,7 @@
 """SKIZ tessellation of sections (issue 7): speed on a 512^3 RVE, and the SAF-CA maps of a
 densification series with the path of their peak.
 
-    python benchmarks/bench_tessellation.py [--quick]
+    python -m benchmarks.bench_tessellation [--quick | --tiny] [--out DIR]
 
 1. Distance-transform backend: ``edt.edtsq`` against ``scipy.ndimage.distance_transform_edt`` on
    the 512^2 sections of the RVE, and one whole `vs.tessellate` with each (same run, medians).
@@ -12,30 +12,24 @@ densification series with the path of their peak.
 3. Series: the same compact, non-agglomerated and agglomerated (``vs.agglomerate(n_voids=30,
    void_radius=0.05)``), sintered to V_V^S = 0.75, 0.85, 0.90, 0.95 (all radii times one factor),
    voxelised (256^3), tessellated (every 4th plane, 3 axes), mapped with one common CA range, and
-   the peak path classified into MODEL.md 9's moves (a)-(e).
+   the peak path classified into the moves (a)-(e) of docs/model.md section 9.
 
 ``--quick``: 4000 spheres requested, a 256^3 RVE for the timing (3 x 32 sections), 128^3 series
-images tessellated every 4th plane. Figures: results/tessellation_maps_{plain,agglomerated}.png,
+images tessellated every 4th plane. Figures: tessellation_maps_{plain,agglomerated}.png,
 tessellation_maps3d_{plain,agglomerated}.png, tessellation_peak_path.png,
-tessellation_section.png; table: results/tessellation.csv.
+tessellation_section.png; table: tessellation.csv.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, write_csv  # noqa: E402
+from ._common import Run, script_main
 
 TARGET_SECONDS = 30.0
 SERIES_VV = (0.75, 0.85, 0.90, 0.95)
@@ -112,7 +106,7 @@ def backend_rows(solid, repeats):
     return rows
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -121,6 +115,7 @@ def main(quick: bool = False) -> list[dict]:
     import voxsinter as vs
     from voxsinter.viz import plot
 
+    quick = ctx.quick
     n_spheres = 4000 if quick else 14301
     n_time = 256 if quick else 512
     n_series = 128 if quick else 256
@@ -188,7 +183,7 @@ def main(quick: bool = False) -> list[dict]:
     fig = plot.plot_section_cells(
         sec, vs.tessellate(sec), title=f"z = {n_time // 2} of {n_time}^3, V_V = 0.90"
     )
-    fig.savefig(RESULTS / "tessellation_section.png", dpi=110)
+    fig.savefig(ctx.file("png", "section"), dpi=110)
     del solid, cells
 
     # ---- series
@@ -255,18 +250,18 @@ def main(quick: bool = False) -> list[dict]:
         for ax, m in zip(axes, maps):
             plot.plot_saf_ca_map(m, ax=ax, log_counts=False)
         fig.suptitle(f"SAF vs CA maps, {kind} compact ({n_series}^3, every {every_series})")
-        fig.savefig(RESULTS / f"tessellation_maps_{kind}.png", dpi=100)
+        fig.savefig(ctx.file("png", f"maps_{kind}"), dpi=100)
         fig = Figure(figsize=(18, 4.5), layout="constrained")
         for k, m in enumerate(maps):
             plot.plot_saf_ca_map_3d(m, ax=fig.add_subplot(1, len(maps), k + 1, projection="3d"))
-        fig.savefig(RESULTS / f"tessellation_maps3d_{kind}.png", dpi=90)
+        fig.savefig(ctx.file("png", f"maps3d_{kind}"), dpi=90)
     fig = Figure(figsize=(11, 4.5), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, (kind, (path, maps)) in zip(axes, paths.items()):
         plot.plot_peak_path(path, maps, ax=ax, title=f"{kind}: " + " ".join(path.moves))
-    fig.savefig(RESULTS / "tessellation_peak_path.png", dpi=110)
+    fig.savefig(ctx.file("png", "peak_path"), dpi=110)
 
-    write_csv("tessellation", rows)
+    ctx.write_csv(rows)
     _print(rows)
     for kind, (path, _) in paths.items():
         print(f"{kind} peak path:")
@@ -284,7 +279,9 @@ def _print(rows):
         print(f"{r['name']:44s} {v:>14s} {r['unit']}{extra}")
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small, fast run")
-    main(quick=ap.parse_args().quick)
+    sys.exit(main())

@@ -1,7 +1,7 @@
 """Voxel RVE and image stereology (issue 4): error against run time, voxelize speed, and
 side-by-side runs with PoreSpy and scikit-image marching cubes.
 
-    python benchmarks/bench_voxels.py [--quick]
+    python -m benchmarks.bench_voxels [--quick | --tiny] [--out DIR]
 
 The compact is ``vs.pack(14301, cv=0.24, mean_overlap=0.005, rng=1)`` (the RVE of
 bench_exact; ``--quick``: 3000 requested and 128^3 only). The reference values are the exact
@@ -17,25 +17,19 @@ sphere geometry (``sphere_measures(method="exact")``). Rows:
 4. scikit-image marching cubes (level 0.5 on the bool solid, ``mesh_surface_area``) for S_V^SV:
    accuracy and time, next to the 13-direction line count on the same image.
 
-Writes benchmarks/results/voxels.csv and benchmarks/results/voxels_error.png.
+Writes voxels.csv and voxels_error.png.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE.parent) not in sys.path:
-    sys.path.insert(0, str(HERE.parent))
-
-from benchmarks._common import RESULTS, timed, write_csv  # noqa: E402
+from ._common import Run, script_main, timed
 
 FIELDS = ("vv", "sv_sv", "sv_ss")
 
@@ -58,10 +52,9 @@ def _quiet_measures(image, **kw):
     import warnings
 
     import voxsinter as vs
-    from voxsinter.measure.image.stereology import UnderResolvedWarning
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnderResolvedWarning)
+        warnings.simplefilter("ignore", vs.UnderResolvedWarning)
         return vs.image_measures(image, **kw)
 
 
@@ -117,9 +110,10 @@ def marching_cubes_sv(solid, h):
     return area / ((np.asarray(solid.shape) - 1).prod() * h**3)
 
 
-def main(quick: bool = False) -> list[dict]:
+def run(ctx: Run) -> list[dict]:
     import voxsinter as vs
 
+    quick = ctx.quick
     rows: list[dict] = []
     n_req = 3000 if quick else 14301
     t0 = time.perf_counter()
@@ -254,13 +248,13 @@ def main(quick: bool = False) -> list[dict]:
         )
     )
 
-    write_csv("voxels", rows)
-    _plot(series, quick)
+    ctx.write_csv(rows)
+    _plot(series, quick, ctx.file("png", "error"))
     _print(rows)
     return rows
 
 
-def _plot(series, quick):
+def _plot(series, quick, path):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -284,8 +278,7 @@ def _plot(series, quick):
         + (" (quick)" if quick else "")
     )
     fig.tight_layout()
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    fig.savefig(RESULTS / ("voxels_error_quick.png" if quick else "voxels_error.png"), dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -297,7 +290,9 @@ def _print(rows):
         print(f"{r['name']:44s} {r['value']:12.5g} {r['unit']:18s} {s} {r['target']} {r['passed']}")
 
 
+def main(argv=None) -> int:
+    return script_main(run, __doc__, __file__, argv)
+
+
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3000 spheres, 128^3 only")
-    main(quick=parser.parse_args().quick)
+    sys.exit(main())

@@ -3,7 +3,9 @@
 Grains are overlapping discs (a 2-D Boolean model, radii 6-14 px) dropped until about 88% of the
 field is solid; the rest is pore. The grey image mimics a backscatter micrograph (bright solid,
 dark pores, slight blur and noise) so that Otsu thresholding (`vs.read_micrograph`) has work to
-do. Pixel size: take 0.05 um. Deterministic (seed 2005). Run: python benchmarks/make_micrograph.py
+do. Pixel size: take 0.05 um. Deterministic (seed 2005).
+
+    python -m benchmarks.make_micrograph [--out PATH]
 """
 
 from __future__ import annotations
