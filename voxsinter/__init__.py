@@ -31,6 +31,8 @@ _API = {
     "fit_lognormal": "voxsinter.core.sizes",
     "Measures": "voxsinter.core.measures",
     "ResultsTable": "voxsinter.core.results",
+    "summarize_realizations": "voxsinter.core.statistics",
+    "paired_differences": "voxsinter.core.statistics",
     "simple_cubic": "voxsinter.core.reference",
     "simple_cubic_measures": "voxsinter.core.reference",
     "LPRBoundaryWarning": "voxsinter.core.errors",

@@ -29,6 +29,8 @@ from voxsinter.core.results import (
 )
 from voxsinter.core.sizes import fit_lognormal as fit_lognormal
 from voxsinter.core.sizes import lognormal_radii as lognormal_radii
+from voxsinter.core.statistics import paired_differences as paired_differences
+from voxsinter.core.statistics import summarize_realizations as summarize_realizations
 from voxsinter.measure.image.chunked import read_zarr as read_zarr
 from voxsinter.measure.image.chunked import write_zarr as write_zarr
 from voxsinter.measure.image.io import from_porespy as from_porespy
