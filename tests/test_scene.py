@@ -1,5 +1,8 @@
-"""Scene files: defaults, validation naming the key, round trip through TOML."""
+"""Scene files: defaults, validation naming the key, round trip through TOML; the ensemble keys
+(realizations, realization outputs, variants)."""
 
+import hashlib
+import json
 from pathlib import Path
 
 import pytest
@@ -8,6 +11,8 @@ from voxsinter.workflow.scene import (
     DEFAULT_SCENE,
     SCHEMA,
     SceneError,
+    apply_variant,
+    is_ensemble,
     load_scene,
     quick_scene,
     scene_hash,
@@ -27,10 +32,11 @@ def test_default_toml_spells_out_the_builtin_default():
     assert load_scene(DATA / "default.toml") == DEFAULT_SCENE
 
 
-@pytest.mark.parametrize("name", ["default", "agglomerated", "lpr", "quick"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in DATA.glob("*.toml")))
 def test_shipped_scenes_are_valid(name):
     s = load_scene(DATA / f"{name}.toml")
-    assert set(s) == set(SCHEMA)
+    assert set(s) == {*SCHEMA, "variants"}
+    assert load_scene(scene_to_toml(s)) == s
 
 
 def test_every_key_has_a_default_and_round_trips():
@@ -102,3 +108,117 @@ def test_readme_scene_table_is_current():
     assert scene_reference() in readme, (
         "README scene table is stale: paste `voxsinter scene --reference`"
     )
+
+
+# ---- ensembles ---------------------------------------------------------------------------------
+def test_ensemble_keys_default_to_a_single_study():
+    s = load_scene(None)
+    assert s["scene"]["realizations"] == 1
+    assert s["outputs"]["realization_outputs"] is False
+    assert s["variants"] == []
+    assert not is_ensemble(s)
+    assert is_ensemble(load_scene({"scene": {"realizations": 2}}))
+    assert is_ensemble(load_scene({"variants": [{"name": "only"}]}))
+
+
+def test_hash_of_a_single_study_is_the_one_before_ensembles():
+    """The ensemble keys at their single-study values stay out of the hash, so a run started
+    before they existed still resumes: the hash is sha256 of the JSON of the old sections."""
+    s = load_scene({"packing": {"n": 500}})
+    old = json.loads(json.dumps(s))
+    del old["scene"]["realizations"], old["outputs"]["realization_outputs"], old["variants"]
+    text = json.dumps(old, sort_keys=True)
+    assert scene_hash(s) == hashlib.sha256(text.encode()).hexdigest()[:16]
+    assert scene_hash(load_scene({"scene": {"realizations": 2}})) != scene_hash(DEFAULT_SCENE)
+    assert scene_hash(load_scene({"variants": [{"name": "a"}]})) != scene_hash(DEFAULT_SCENE)
+
+
+_VARIANTS = """
+[scene]
+realizations = 4
+
+[[variants]]
+name = "iso"
+
+[[variants]]
+name = "lpr"
+sintering = { model = "lpr", vv = [0.7, 0.8], max_steps = 500 }
+packing = { box = 1.4 }
+"""
+
+
+def test_variants_validate_round_trip_and_apply():
+    s = load_scene(_VARIANTS)
+    assert s["variants"] == [
+        {"name": "iso"},
+        {"name": "lpr", "sintering": {"model": "lpr", "vv": [0.7, 0.8], "max_steps": 500},
+         "packing": {"box": 1.4}},
+    ]  # fmt: skip
+    assert load_scene(scene_to_toml(s)) == s
+    lpr = apply_variant(s, s["variants"][1])
+    assert lpr["sintering"]["model"] == "lpr" and lpr["packing"]["box"] == 1.4
+    assert lpr["sintering"]["mu_n"] == s["sintering"]["mu_n"]  # the rest from the scene
+    assert lpr["variants"] == [] and s["sintering"]["model"] == "isotropic"
+    assert apply_variant(s, s["variants"][0]) == {**s, "variants": []}
+
+
+@pytest.mark.parametrize(
+    ("variants", "text"),
+    [
+        ({"name": "x"}, "variants must be a list"),
+        ([{"sintering": {"model": "lpr"}}], "variants[0].name"),
+        ([{"name": ""}], "variants[0].name"),
+        ([{"name": "a/b"}], "variants[0].name"),
+        ([{"name": "a"}, {"name": "a"}], "variants[1].name"),
+        ([{"name": "a", "outputs": {"tiff": False}}], "[outputs] cannot be overridden"),
+        ([{"name": "a", "scene": {"seed": 3}}], "[scene] cannot be overridden"),
+        ([{"name": "a", "sinter": {"model": "lpr"}}], "variants[0].sinter"),
+        ([{"name": "a", "sintering": {"modle": "lpr"}}], "variants[0].sintering.modle"),
+        ([{"name": "a", "sintering": {"model": "magic"}}], "variants[0].sintering.model"),
+        ([{"name": "a", "packing": {"n": 0}}], "variants[0].packing.n"),
+        ([{"name": "a", "measures": {"voxels": 0}}], "variants[0] (a): measures.tessellation"),
+        ([{"name": "a", "packing": 3}], "variants[0].packing"),
+    ],
+)
+def test_bad_variants_name_the_key(variants, text):
+    with pytest.raises(SceneError) as info:
+        load_scene({"variants": variants})
+    assert text in str(info.value)
+
+
+def test_bad_realizations_name_the_key():
+    for bad in (0, 1.5, True, "3"):
+        with pytest.raises(SceneError, match=r"scene\.realizations"):
+            load_scene({"scene": {"realizations": bad}})
+    with pytest.raises(SceneError, match=r"outputs\.realization_outputs"):
+        load_scene({"outputs": {"realization_outputs": "yes"}})
+
+
+def test_quick_scene_shrinks_every_variant_like_its_own_scene():
+    s = load_scene(
+        {
+            "measures": {"voxels": 0, "tessellation": False},
+            "variants": [
+                {"name": "a"},
+                {"name": "big", "packing": {"n": 50000}, "measures": {"voxels": 512}},
+            ],
+        }
+    )
+    q = quick_scene(s)
+    assert q["packing"]["n"] == 2000 and q["measures"]["voxels"] == 0
+    for variant, quick in zip(s["variants"], q["variants"]):
+        assert apply_variant(q, quick) == quick_scene(apply_variant(s, variant))
+    # the big variant: 2000 particles, 96 voxels and sections 12 voxels apart (the quick rule)
+    assert q["variants"][1] == {
+        "name": "big",
+        "packing": {"n": 2000},
+        "measures": {"voxels": 96, "tessellation_every": 12},
+    }
+
+
+def test_reference_lists_the_ensemble_keys():
+    from voxsinter.workflow.scene import scene_reference
+
+    table = scene_reference()
+    for key in ("`scene.realizations`", "`outputs.realization_outputs`", "`variants`"):
+        assert key in table

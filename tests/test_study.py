@@ -254,7 +254,7 @@ views = false
 def test_lpr_study_interrupted_mid_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
     """Ctrl-C inside the LPR run of a study: --resume continues from the LPR checkpoint (not from
     green) and writes the same results.csv, byte for byte, as an uninterrupted run."""
-    import voxsinter.workflow.study as study
+    import voxsinter.workflow.study_loop as study
     from voxsinter.sintering import lpr as L
 
     scene = tmp_path / "lpr.toml"
@@ -293,7 +293,7 @@ def test_lpr_study_stopped_between_steps_resumes_at_the_stop(tmp_path, monkeypat
     """The first Ctrl-C while a step of an LPR study is measured: the run stops after that step,
     writing the LPR checkpoint where the run stands, and --resume continues the LPR run from
     there (no step taken twice) to the table of an uninterrupted run, byte for byte."""
-    import voxsinter.workflow.study as study
+    import voxsinter.workflow.study_loop as study
     from voxsinter.sintering import lpr as L
 
     scene = tmp_path / "lpr.toml"
@@ -319,7 +319,7 @@ def test_lpr_study_stopped_between_steps_resumes_at_the_stop(tmp_path, monkeypat
             ctrl_c.set()  # as the signal handler does, while step 1 is measured
         return row
 
-    real = study._stop_on_first_ctrl_c
+    real = study.stop_on_first_ctrl_c
 
     @contextmanager
     def flag(say):
@@ -327,7 +327,7 @@ def test_lpr_study_stopped_between_steps_resumes_at_the_stop(tmp_path, monkeypat
             yield ctrl_c
 
     monkeypatch.setattr(study, "measure_step", measure_then_ctrl_c)
-    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", flag)
+    monkeypatch.setattr(study, "stop_on_first_ctrl_c", flag)
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
         run_scene(scene, out=cut, progress=False)
@@ -338,7 +338,7 @@ def test_lpr_study_stopped_between_steps_resumes_at_the_stop(tmp_path, monkeypat
     reached = len(taken)
     assert 0 < reached < total
     monkeypatch.setattr(study, "measure_step", measure)
-    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", real)
+    monkeypatch.setattr(study, "stop_on_first_ctrl_c", real)
     taken.clear()
     run_scene(scene, out=cut, progress=False, resume=True)
     assert taken == list(range(reached, total))
@@ -356,7 +356,7 @@ def test_lpr_study_that_stops_short_says_why(tmp_path):
 def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypatch):
     """Ctrl-C during the packing of a study: the packing checkpoint is kept, --resume continues
     the packing from it, and the table is the one of an uninterrupted run, byte for byte."""
-    import voxsinter.workflow.study as study
+    import voxsinter.workflow.study_loop as study
     from voxsinter.packing import deposition as packing
 
     scene = tmp_path / "lpr.toml"
@@ -371,14 +371,14 @@ def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypat
             looks.append(1)
             return len(looks) == 2 or super().is_set()
 
-    real = study._stop_on_first_ctrl_c
+    real = study.stop_on_first_ctrl_c
 
     @contextmanager
     def flag(say):
         with real(say):
             yield CtrlCAtSecondChunk()
 
-    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", flag)
+    monkeypatch.setattr(study, "stop_on_first_ctrl_c", flag)
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
         run_scene(scene, out=cut, progress=False)
@@ -387,7 +387,7 @@ def test_study_interrupted_while_packing_resumes_the_packing(tmp_path, monkeypat
         assert json.loads(str(data["meta"]))["start"] == 100
     assert json.loads((cut / "manifest.json").read_text())["status"] == "interrupted"
     assert not (cut / "results.csv").exists() or len(_rows(cut / "results.csv")) == 0
-    monkeypatch.setattr(study, "_stop_on_first_ctrl_c", real)
+    monkeypatch.setattr(study, "stop_on_first_ctrl_c", real)
     resumed = run_scene(scene, out=cut, progress=False, resume=True)
     assert resumed.manifest["status"] == "complete"
     assert not ckpt.exists()

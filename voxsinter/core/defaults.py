@@ -21,6 +21,7 @@ __all__ = [
     "MEAN_OVERLAP",
     "N_POINTS",
     "PACKING_BOX",
+    "REALIZATIONS",
     "SAF_RANGE",
     "SPHERE_METHOD",
     "TESSELLATION_EVERY",
@@ -62,6 +63,11 @@ LPR_MAX_STEPS = 100_000
 #: Largest move of a particle per time step, as a fraction of its radius.
 LPR_MAX_MOVE = 0.01
 LPR_SOLVER = "auto"
+
+# ---- ensembles
+#: Realizations of a scene: packings from seeds spawned from the master seed, each run through the
+#: whole study (1: a single study, as before ensembles existed).
+REALIZATIONS = 1
 
 # ---- long runs
 #: Seconds of wall time between the checkpoints of a packing or an LPR run.

@@ -22,6 +22,7 @@ def _log(msg: str) -> None:
 
 
 def _cmd_run(args) -> int:
+    from voxsinter.workflow.ensemble import EnsembleResult
     from voxsinter.workflow.study import run_scene
 
     t0 = time.perf_counter()
@@ -32,11 +33,46 @@ def _cmd_run(args) -> int:
         resume=args.resume,
         progress=not args.no_progress,
         log=_log,
+        realizations=args.realizations,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
     )
+    seconds = time.perf_counter() - t0
+    if isinstance(res, EnsembleResult):
+        m = res.manifest
+        print(
+            f"results in {res.out} ({res.status}: {m['realizations_used']} of "
+            f"{len(m['realizations'])} realization(s) x {len(m['variants'])} variant(s), "
+            f"{len(res.rows)} rows, {seconds:.1f} s)"
+        )
+        for rec in m["realizations"]:
+            if rec["status"] != "complete":
+                print(f"  r{rec['realization']:02d} {rec['status']}: {rec.get('error') or ''}")
+        _print_summary(res.summary)
+        return 1 if res.status == "failed" else 0
     rows = res.rows
-    print(f"results in {res.out} ({len(rows)} steps, {time.perf_counter() - t0:.1f} s)")
+    print(f"results in {res.out} ({len(rows)} steps, {seconds:.1f} s)")
     _print_rows(rows)
     return 0
+
+
+def _print_summary(summary) -> None:
+    """Mean V_V^S and Sbar_SS +- their seed-to-seed standard deviation, per variant and step."""
+    if not len(summary):
+        return
+    cols = summary.columns
+    prefixes = [c[: -len("_sss_mean")] for c in cols if c.endswith("_sss_mean")]
+    prefixes = [p for p in prefixes if f"{p}_vv_mean" in cols]
+    head = f"{'variant':>12} {'label':>9} {'n':>3} " + " ".join(
+        f"{p + ' vv':>18} {p + ' sss (mean +- std)':>28}" for p in prefixes
+    )
+    print(head)
+    for r in summary.rows:
+        cells = " ".join(
+            f"{r[p + '_vv_mean']:18.5f} {r[p + '_sss_mean']:17.5f} +- {r[p + '_sss_std']:<7.5f}"
+            for p in prefixes
+        )
+        print(f"{r.get('variant', ''):>12} {r['label']:>9} {r['n']:>3} {cells}")
 
 
 def _print_rows(rows) -> None:
@@ -152,6 +188,27 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="a smaller, faster version of the scene")
     r.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     r.add_argument("--no-progress", action="store_true", help="no progress bars")
+    r.add_argument(
+        "--realizations",
+        type=int,
+        default=None,
+        metavar="K",
+        help="realizations of the scene (overrides scene.realizations; > 1: an ensemble)",
+    )
+    r.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="ensembles: realizations run at once in local processes",
+    )
+    r.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR_OR_FILE",
+        help="ensembles: run the realizations on a dask cluster (tcp://host:port or a "
+        "scheduler file)",
+    )
     r.set_defaults(func=_cmd_run)
 
     k = sub.add_parser("pack", help="pack a green compact and write it as .npz")
@@ -211,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _log("interrupted")
         return 130
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         _log(f"error: {exc}")
         return 2
     except OSError as exc:  # a full disk, a quota, a read-only folder

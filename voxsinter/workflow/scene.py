@@ -1,11 +1,27 @@
 """Scene files: the TOML description of a study (packing, agglomeration, sintering, measures,
-outputs).
+outputs) or of an ensemble of studies (``scene.realizations``, ``variants``).
 
 Every key has a default (so an empty file is the built-in default scene); an unknown key, a value of
 the wrong type or an impossible value is a :class:`SceneError` (a ValueError) that names the key
 and what is allowed, raised before any work starts. The defaults shared with the functions' keyword
 defaults (packing, LPR, measures) are read from :mod:`voxsinter.core.defaults`, so a scene and a
 function call left at their defaults agree.
+
+Besides its sections, a scene may list ``variants``: an array of tables, each with a ``name`` and
+overrides of keys of the sections packing, agglomeration, sintering and measures (checked by the
+same validators), for instance::
+
+    [[variants]]
+    name = "isotropic"
+
+    [[variants]]
+    name = "lpr"
+    sintering = { model = "lpr" }
+
+Each variant is the scene with its overrides applied (:func:`apply_variant`); an ensemble
+(:mod:`voxsinter.workflow.ensemble`) runs every variant on every realization, the first variant
+being the reference of the paired differences. A scene's validated dict always has a
+``variants`` list (empty: no variants).
 """
 
 from __future__ import annotations
@@ -16,6 +32,7 @@ import itertools
 import json
 import math
 import numbers
+import re
 import sys
 from pathlib import Path
 
@@ -29,7 +46,10 @@ else:  # pragma: no cover
 
 __all__ = [
     "DEFAULT_SCENE",
+    "VARIANT_SECTIONS",
     "SceneError",
+    "apply_variant",
+    "is_ensemble",
     "load_scene",
     "quick_scene",
     "scene_hash",
@@ -181,6 +201,11 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         ),
         "version": (SCENE_VERSION, _int(1), "scene format version"),
         "seed": (2005, _int(0), "master seed: every random stage derives its seed from it"),
+        "realizations": (
+            D.REALIZATIONS,
+            _int(1),
+            "realizations (packings from seeds spawned from scene.seed; > 1: an ensemble)",
+        ),
     },
     "packing": {
         "compact": (None, _path_or_none, "load this compact instead of packing"),
@@ -244,12 +269,33 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "figures": (True, _bool, "write figures/"),
         "views": (True, _bool, "write 3-D views (pyvista, or matplotlib fallback)"),
         "save_compacts": (True, _bool, "write each step's compact as .npz"),
+        "realization_outputs": (
+            False,
+            _bool,
+            "ensembles: also write each realization's TIFFs, compacts, figures and views",
+        ),
     },
+}
+
+#: Sections a variant may override (``scene`` and ``outputs`` are the ensemble's own).
+VARIANT_SECTIONS = ("packing", "agglomeration", "sintering", "measures")
+#: What a variant's name may be: it names a folder (``realizations/r00/<name>/``).
+_VARIANT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+#: Keys of a scene that only an ensemble reads, with the values that make a plain study; a scene
+#: hash leaves them out at these values, so the hash of a single study's scene did not change
+#: when ensembles came.
+_ENSEMBLE_DEFAULTS = {
+    ("scene", "realizations"): D.REALIZATIONS,
+    ("outputs", "realization_outputs"): False,
 }
 
 
 def _defaults() -> dict:
-    return {sec: {k: copy.deepcopy(v[0]) for k, v in keys.items()} for sec, keys in SCHEMA.items()}
+    out: dict = {
+        sec: {k: copy.deepcopy(v[0]) for k, v in keys.items()} for sec, keys in SCHEMA.items()
+    }
+    out["variants"] = []
+    return out
 
 
 #: The built-in default scene: a reference-like alumina compact (14,301 spheres, CV 0.24, 0.5%
@@ -293,18 +339,16 @@ def load_scene(scene: str | Path | dict | None = None) -> dict:
             f"scene must be a path, a TOML string, a dict or None, got {type(scene).__name__}"
         )
     out = _defaults()
+    variants = raw.pop("variants", [])
     for sec, values in raw.items():
         if sec not in SCHEMA:
-            raise SceneError(f"unknown section [{sec}] in {source}; allowed: {', '.join(SCHEMA)}")
+            raise SceneError(
+                f"unknown section [{sec}] in {source}; allowed: {', '.join(SCHEMA)}, variants"
+            )
         if not isinstance(values, dict):
             raise SceneError(f"[{sec}] must be a table of keys, got {values!r}")
         for key, value in values.items():
-            if key not in SCHEMA[sec]:
-                raise SceneError(
-                    f"unknown key {sec}.{key}; allowed keys in [{sec}]: {', '.join(SCHEMA[sec])}"
-                )
-            validator = SCHEMA[sec][key][1]
-            out[sec][key] = value if validator is None else validator(f"{sec}.{key}", value)
+            out[sec][key] = _check_key(sec, key, value, f"{sec}.{key}")
     if out["scene"]["version"] > SCENE_VERSION:
         raise SceneError(
             f"scene.version is {out['scene']['version']}; this voxsinter reads scene format "
@@ -312,15 +356,115 @@ def load_scene(scene: str | Path | dict | None = None) -> dict:
         )
     if not isinstance(out["scene"]["name"], str):
         raise SceneError(f"scene.name must be a string, got {out['scene']['name']!r}")
-    if out["measures"]["voxels"] and out["measures"]["voxels"] < 16:
-        raise SceneError(
-            f"measures.voxels must be 0 (none) or at least 16, got {out['measures']['voxels']}"
-        )
-    if out["measures"]["tessellation"] and not out["measures"]["voxels"]:
-        raise SceneError("measures.tessellation needs voxel images: set measures.voxels > 0")
-    if not out["measures"]["spheres"] and not out["measures"]["voxels"]:
-        raise SceneError("measures: ask for at least one of measures.spheres or measures.voxels")
+    _check_consistency(out, "")
+    out["variants"] = _check_variants(variants, out)
     return out
+
+
+def _check_key(sec: str, key: str, value, where: str):
+    """The validated value of ``sec.key`` (named ``where`` in errors)."""
+    if key not in SCHEMA[sec]:
+        raise SceneError(f"unknown key {where}; allowed keys in [{sec}]: {', '.join(SCHEMA[sec])}")
+    validator = SCHEMA[sec][key][1]
+    return value if validator is None else validator(where, value)
+
+
+def _check_consistency(out: dict, where: str) -> None:
+    """Checks across keys of one (merged) scene; ``where`` prefixes the message (a variant)."""
+    ms = out["measures"]
+    if ms["voxels"] and ms["voxels"] < 16:
+        raise SceneError(
+            f"{where}measures.voxels must be 0 (none) or at least 16, got {ms['voxels']}"
+        )
+    if ms["tessellation"] and not ms["voxels"]:
+        raise SceneError(
+            f"{where}measures.tessellation needs voxel images: set measures.voxels > 0"
+        )
+    if not ms["spheres"] and not ms["voxels"]:
+        raise SceneError(
+            f"{where}measures: ask for at least one of measures.spheres or measures.voxels"
+        )
+
+
+def _check_variants(raw, scene: dict) -> list[dict]:
+    """The validated ``variants`` list: each ``{"name": ..., <section>: {key: value}}`` with only
+    the overridden keys, every value validated, every merged scene consistent."""
+    allowed = ", ".join(("name", *VARIANT_SECTIONS))
+    if not isinstance(raw, list) or not all(isinstance(v, dict) for v in raw):
+        raise SceneError(
+            f"variants must be a list of tables ({{name = ..., <section> = {{...}}}}), got {raw!r}"
+        )
+    out: list[dict] = []
+    for i, variant in enumerate(raw):
+        name = variant.get("name")
+        if not isinstance(name, str) or not _VARIANT_NAME.fullmatch(name):
+            raise SceneError(
+                f"variants[{i}].name must be a non-empty name of letters, digits, '.', '_' or "
+                f"'-' (it names a folder), got {name!r}"
+            )
+        if name in {v["name"] for v in out}:
+            raise SceneError(f"variants[{i}].name: {name!r} names two variants; names are unique")
+        where = f"variants[{i}] ({name})"
+        clean: dict = {"name": name}
+        for sec, values in variant.items():
+            if sec == "name":
+                continue
+            if sec in ("scene", "outputs"):
+                raise SceneError(
+                    f"{where}: [{sec}] cannot be overridden by a variant; a variant overrides "
+                    f"keys of {', '.join(VARIANT_SECTIONS)}"
+                )
+            if sec not in VARIANT_SECTIONS:
+                raise SceneError(f"unknown key variants[{i}].{sec}; allowed keys: {allowed}")
+            if not isinstance(values, dict):
+                raise SceneError(f"variants[{i}].{sec} must be a table of keys, got {values!r}")
+            clean[sec] = {
+                key: _check_key(sec, key, value, f"variants[{i}].{sec}.{key}")
+                for key, value in values.items()
+            }
+        _check_consistency(apply_variant(scene, clean), f"{where}: ")
+        out.append(clean)
+    return out
+
+
+def apply_variant(scene: dict, variant: dict) -> dict:
+    """The scene of one variant: ``scene`` with the variant's overrides, and no variants.
+
+    Parameters
+    ----------
+    scene : dict
+        A validated scene.
+    variant : dict
+        One entry of ``scene["variants"]`` (``{"name": ..., <section>: {key: value}}``).
+
+    Returns
+    -------
+    dict
+        A new scene dict (``scene`` is not changed).
+
+    Examples
+    --------
+    >>> s = load_scene({"variants": [{"name": "lpr", "sintering": {"model": "lpr"}}]})
+    >>> v = apply_variant(s, s["variants"][0])
+    >>> v["sintering"]["model"], s["sintering"]["model"], v["variants"]
+    ('lpr', 'isotropic', [])
+    """
+    out = copy.deepcopy({k: v for k, v in scene.items() if k != "variants"})
+    for sec in VARIANT_SECTIONS:
+        out[sec].update(copy.deepcopy(variant.get(sec, {})))
+    out["variants"] = []
+    return out
+
+
+def is_ensemble(scene: dict) -> bool:
+    """Whether a validated scene describes an ensemble: more than one realization, or variants.
+
+    Examples
+    --------
+    >>> is_ensemble(load_scene(None)), is_ensemble(load_scene({"scene": {"realizations": 3}}))
+    (False, True)
+    """
+    return scene["scene"]["realizations"] > 1 or bool(scene.get("variants"))
 
 
 def _read_text(scene) -> tuple[str, str]:
@@ -339,7 +483,31 @@ def _read_text(scene) -> tuple[str, str]:
 
 
 def quick_scene(scene: dict) -> dict:
-    """A smaller, faster version of ``scene`` (for ``--quick`` and smoke tests)."""
+    """A smaller, faster version of ``scene`` (for ``--quick`` and smoke tests).
+
+    Every variant is shrunk too: the quick scene's variant is the quick version of the variant's
+    scene.
+    """
+    s = _quick_sections(scene)
+    base = _quick_sections(apply_variant(scene, {}))
+    variants = []
+    for variant in scene.get("variants", []):
+        quick = _quick_sections(apply_variant(scene, variant))
+        clean: dict = {"name": variant["name"]}
+        for sec in VARIANT_SECTIONS:
+            keys = {
+                k: v
+                for k, v in quick[sec].items()
+                if k in variant.get(sec, {}) or v != base[sec][k]
+            }
+            if keys:
+                clean[sec] = keys
+        variants.append(clean)
+    s["variants"] = variants
+    return s
+
+
+def _quick_sections(scene: dict) -> dict:
     s = copy.deepcopy(scene)
     s["packing"]["n"] = min(s["packing"]["n"], 2000)
     s["measures"]["n_points"] = min(s["measures"]["n_points"], 200_000)
@@ -350,18 +518,40 @@ def quick_scene(scene: dict) -> dict:
 
 
 def scene_hash(scene: dict) -> str:
-    """A short stable hash of a validated scene (to check a resume uses the same scene)."""
-    text = json.dumps(scene, sort_keys=True)
+    """A short stable hash of a validated scene (to check a resume uses the same scene).
+
+    The ensemble keys at their plain-study values (one realization, no variants, no
+    realization outputs) are left out, so a single study's hash is the one it had before
+    ensembles existed.
+    """
+    plain = copy.deepcopy(scene)
+    for (sec, key), value in _ENSEMBLE_DEFAULTS.items():
+        if sec in plain and plain[sec].get(key, value) == value:
+            plain[sec].pop(key, None)
+    if not plain.get("variants"):
+        plain.pop("variants", None)
+    text = json.dumps(plain, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def scene_to_toml(scene: dict) -> str:
-    """Write a validated scene back as TOML text (None values are written as "none")."""
+    """Write a validated scene back as TOML text (None values are written as "none"; the
+    variants, if any, as ``[[variants]]`` tables at the end)."""
     lines = []
     for sec, values in scene.items():
+        if sec == "variants":
+            continue
         lines.append(f"[{sec}]")
         for key, value in values.items():
             lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    for variant in scene.get("variants", []):
+        lines.append("[[variants]]")
+        lines.append(f"name = {_toml_value(variant['name'])}")
+        for sec in VARIANT_SECTIONS:
+            if sec in variant:
+                keys = ", ".join(f"{k} = {_toml_value(v)}" for k, v in variant[sec].items())
+                lines.append(f"{sec} = {{ {keys} }}")
         lines.append("")
     return "\n".join(lines)
 
@@ -385,4 +575,9 @@ def scene_reference() -> str:
         for key, (default, validator, doc) in keys.items():
             allowed = getattr(validator, "doc", "string") if validator else "string"
             rows.append(f"| `{sec}.{key}` | `{_toml_value(default)}` | {allowed} | {doc} |")
+    rows.append(
+        '| `variants` | `[]` | list of tables `{name = "...", <section> = {key = value}}`, '
+        f"sections {', '.join(VARIANT_SECTIONS)}; names unique | variants run on every "
+        "realization (the first is the reference of the paired differences) |"
+    )
     return "\n".join(rows)

@@ -17,36 +17,38 @@ without a voxel measure, no tessellation without maps. Every file is written ato
 CSV and manifest are rewritten after each step, so an interrupted run keeps its completed steps and
 ``resume=True`` continues from the last one.
 
-The run is a loop over stages: the green compact (:mod:`~voxsinter.workflow.stages`), then for
-each state of :func:`voxsinter.sintering.run.sinter` the measures, row and figures of that step
+The run is a loop over stages (:mod:`~voxsinter.workflow.study_loop`): the green compact
+(:mod:`~voxsinter.workflow.stages`), then for each state of
+:func:`voxsinter.sintering.run.sinter` the measures, row and figures of that step
 (:mod:`~voxsinter.workflow.measure_step`), then the final figures and views
 (:mod:`~voxsinter.workflow.outputs`); :mod:`~voxsinter.workflow.results_folder` keeps the CSV,
 the manifest and what a resumed run reads back.
+
+A scene with ``scene.realizations > 1`` or with ``variants`` is an ensemble: :func:`run_scene`
+hands it to :func:`voxsinter.workflow.ensemble.run_ensemble` (one study per realization and
+variant, run in parallel on request) and returns its
+:class:`~voxsinter.workflow.ensemble.EnsembleResult`.
 """
 
 from __future__ import annotations
 
-import signal
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import closing, contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from voxsinter.core.defaults import CHECKPOINT_SECONDS
 from voxsinter.core.results import ResultsTable
-from voxsinter.workflow.measure_step import MapSeries, measure_step, reload_step
-from voxsinter.workflow.outputs import write_final_outputs
-from voxsinter.workflow.results_folder import MANIFEST_VERSION, ResultsFolder
-from voxsinter.workflow.scene import load_scene, quick_scene
-from voxsinter.workflow.stages import make_green, plan_steps, step_states
+from voxsinter.workflow.ensemble import (
+    EnsembleResult,
+    check_execution,
+    run_ensemble,
+    with_realizations,
+)
+from voxsinter.workflow.results_folder import MANIFEST_VERSION
+from voxsinter.workflow.scene import is_ensemble, load_scene, quick_scene
+from voxsinter.workflow.study_loop import run_study
 
 __all__ = ["MANIFEST_VERSION", "StudyResult", "run_scene"]
-
-#: Seconds of wall time between the checkpoints of an LPR run inside a study.
-LPR_CHECKPOINT_SECONDS = CHECKPOINT_SECONDS
-#: ... and between those of the packing (compacts/pack_checkpoint.npz, gone once packed).
-PACK_CHECKPOINT_SECONDS = CHECKPOINT_SECONDS
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,8 +88,17 @@ def run_scene(
     resume: bool = False,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
-) -> StudyResult:
+    realizations: int | None = None,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    client: Any = None,
+) -> StudyResult | EnsembleResult:
     """Run a study described by a scene and write its results folder.
+
+    A scene with more than one realization (``scene.realizations``, or ``realizations``) or with
+    ``variants`` is an ensemble, run by :func:`~voxsinter.workflow.ensemble.run_ensemble`
+    (``jobs``, ``scheduler`` and ``client`` say where its realizations run; a single study
+    ignores them).
 
     Parameters
     ----------
@@ -104,10 +115,19 @@ def run_scene(
         Show progress bars.
     log : callable, optional
         Called with one-line status messages (default: silent).
+    realizations : int, optional
+        Overrides ``scene.realizations``.
+    jobs : int
+        Ensembles: realizations run at once in local processes (1: one after the other).
+    scheduler : str, optional
+        Ensembles: a dask.distributed scheduler address (``tcp://host:port``) or scheduler file.
+    client : dask.distributed.Client, optional
+        Ensembles: run the realizations on this client's cluster.
 
     Returns
     -------
-    StudyResult
+    StudyResult or EnsembleResult
+        EnsembleResult for an ensemble scene.
 
     Raises
     ------
@@ -127,90 +147,24 @@ def run_scene(
     ...      "outputs": {"tiff": False, "figures": False, "views": False}}
     >>> res = run_scene(s, out=tempfile.mkdtemp())  # doctest: +SKIP
     """
+    check_execution(jobs, scheduler, client)
     scene = load_scene(scene)
+    if realizations is not None:
+        scene = with_realizations(scene, realizations)
     if quick:
         scene = quick_scene(scene)
-    folder = ResultsFolder(out, scene)
-    say = log or (lambda msg: None)
-    with _stop_on_first_ctrl_c(say) as stop:
-        return _run(folder, resume=resume, progress=progress, stop=stop, say=say)
-
-
-@contextmanager
-def _stop_on_first_ctrl_c(say) -> Iterator[threading.Event]:
-    """The first Ctrl-C (SIGINT) asks the run to stop after the step under way; a second one
-    interrupts at once.
-
-    Stopping between steps, rather than raising KeyboardInterrupt wherever the signal lands,
-    never interrupts numba's compiler or thread pool mid-way (which can crash the interpreter).
-    Signal handlers can only be set from the main thread; elsewhere Ctrl-C keeps its default.
-    """
-    stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
-
-    def handler(signum, frame):
-        if stop.is_set():
-            raise KeyboardInterrupt
-        stop.set()
-        say("Ctrl-C: stopping after the step under way (press Ctrl-C again to abort now)")
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield stop
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _run(folder: ResultsFolder, *, resume: bool, progress: bool, stop, say) -> StudyResult:
-    """green -> for each sintered state: measure, row, figures -> final outputs."""
-    done = folder.start(resume=resume, say=say)
-    steps = plan_steps(folder.scene)
-    labels = [s.label for s in steps]
-    maps = MapSeries()
-    try:
-        green = make_green(
-            folder,
-            resuming=resume,
+    if is_ensemble(scene):
+        return run_ensemble(
+            scene,
+            out=out,
+            jobs=jobs,
+            scheduler=scheduler,
+            client=client,
+            resume=resume,
             progress=progress,
-            stop=stop,
-            say=say,
-            checkpoint_every=PACK_CHECKPOINT_SECONDS,
+            log=log,
         )
-        folder.write_manifest("running", steps=labels)
-        for row in folder.table.rows:
-            reload_step(folder, row, maps)
-        todo = step_states(
-            folder,
-            green,
-            steps[done:],
-            resuming=resume,
-            progress=progress,
-            stop=stop,
-            checkpoint_every=LPR_CHECKPOINT_SECONDS,
-        )
-        with closing(todo):
-            for step, state in todo:
-                if stop.is_set():
-                    raise KeyboardInterrupt
-                measure_step(folder, step, state, maps, say=say)
-                folder.write_csv()
-                folder.write_manifest("running", steps=labels)
-        if stop.is_set():
-            raise KeyboardInterrupt
-        write_final_outputs(folder, green, maps)
-    except KeyboardInterrupt:
-        folder.write_csv()
-        folder.write_manifest("interrupted")
-        say(
-            f"interrupted: {len(folder.table)} completed step(s) kept in {folder.out}; "
-            "rerun with --resume to continue"
-        )
-        raise
-    except BaseException as exc:
-        folder.write_csv()
-        folder.write_manifest("failed", error=f"{type(exc).__name__}: {exc}")
-        raise
-    folder.write_manifest("complete")
+    if log and (jobs > 1 or scheduler is not None or client is not None):
+        log("a single study: jobs, scheduler and client apply to ensembles only")
+    folder = run_study(scene, out, resume=resume, progress=progress, log=log)
     return StudyResult(folder.out, list(folder.table.rows), dict(folder.manifest))
