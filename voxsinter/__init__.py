@@ -81,6 +81,9 @@ _API = {
     "load_scene": "voxsinter.workflow.scene",
     "run_scene": "voxsinter.workflow.study",
     "StudyResult": "voxsinter.workflow.study",
+    "run_ensemble": "voxsinter.workflow.ensemble",
+    "EnsembleResult": "voxsinter.workflow.ensemble",
+    "realization_seeds": "voxsinter.workflow.ensemble",
 }
 
 __all__ = sorted(_API)

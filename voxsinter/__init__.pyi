@@ -74,6 +74,9 @@ from voxsinter.sintering.lpr import lpr_velocities as lpr_velocities
 from voxsinter.sintering.lpr import sinter_lpr as sinter_lpr
 from voxsinter.sintering.run import SinterState as SinterState
 from voxsinter.sintering.run import sinter as sinter
+from voxsinter.workflow.ensemble import EnsembleResult as EnsembleResult
+from voxsinter.workflow.ensemble import realization_seeds as realization_seeds
+from voxsinter.workflow.ensemble import run_ensemble as run_ensemble
 from voxsinter.workflow.scene import (
     load_scene as load_scene,
 )
