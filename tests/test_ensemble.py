@@ -110,9 +110,7 @@ def small(tmp_path_factory):
     root = tmp_path_factory.mktemp("ensemble")
     scene = root / "small.toml"
     scene.write_text(_SMALL)
-    t0 = time.perf_counter()
     res = run_ensemble(scene, out=root / "serial")
-    serial_seconds = time.perf_counter() - t0
     seeds = realization_seeds(11, 3)
     singles = []
     for r, seed in enumerate(seeds):
@@ -121,7 +119,7 @@ def small(tmp_path_factory):
         one = run_scene(single, out=root / f"single_{r}")
         assert isinstance(one, StudyResult) and one.complete
         singles.append(one.out / "results.csv")
-    return scene, res, singles, serial_seconds
+    return scene, res, singles
 
 
 # ---- seeds -------------------------------------------------------------------------------------
@@ -143,7 +141,7 @@ def test_realization_seeds_are_the_spawned_children_of_the_master_seed():
 
 # ---- the must-show: the same rows as single runs, whatever runs them -------------------------
 def test_serial_ensemble_rows_are_the_single_runs_with_the_spawned_seeds(small):
-    _, res, singles, _ = small
+    _, res, singles = small
     assert isinstance(res, EnsembleResult) and res.complete
     seeds = realization_seeds(11, 3)
     assert res.manifest["seeds"] == seeds
@@ -161,11 +159,8 @@ def test_serial_ensemble_rows_are_the_single_runs_with_the_spawned_seeds(small):
 
 
 def test_ensemble_with_two_jobs_gives_the_serial_table_byte_for_byte(small, tmp_path):
-    scene, res, _, serial_seconds = small
-    t0 = time.perf_counter()
+    scene, res, _ = small
     par = run_ensemble(scene, out=tmp_path / "jobs", jobs=2)
-    seconds = time.perf_counter() - t0
-    print(f"3 realizations: serial {serial_seconds:.1f} s, jobs=2 {seconds:.1f} s")
     assert par.complete and par.manifest["execution"]["mode"] == "processes"
     for name in ("results.csv", "summary.csv"):
         assert (par.out / name).read_bytes() == (res.out / name).read_bytes(), name
@@ -176,7 +171,7 @@ def test_ensemble_with_two_jobs_gives_the_serial_table_byte_for_byte(small, tmp_
 
 def test_ensemble_on_a_dask_local_cluster_gives_the_serial_table(small, tmp_path):
     distributed = pytest.importorskip("distributed")
-    scene, res, _, _ = small
+    scene, res, _ = small
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
@@ -200,7 +195,7 @@ def test_ensemble_on_a_dask_local_cluster_gives_the_serial_table(small, tmp_path
 
 # ---- the folder, the summary ------------------------------------------------------------------
 def test_folder_holds_the_tables_and_no_per_realization_bulk(small):
-    scene, res, _, _ = small
+    scene, res, _ = small
     out = res.out
     for name in ("results.csv", "summary.csv", "manifest.json", "scene.toml"):
         assert (out / name).is_file(), name
@@ -225,7 +220,7 @@ def test_folder_holds_the_tables_and_no_per_realization_bulk(small):
 
 
 def test_summary_equals_an_independent_computation_from_the_rows(small):
-    _, res, _, _ = small
+    _, res, _ = small
     rows = _csv_rows(res.out / "results.csv")
     summary = {(s["variant"], s["label"]): s for s in _csv_rows(res.out / "summary.csv")}
     assert set(summary) == {("base", "green"), ("base", "vv=0.7"), ("base", "vv=0.8")}
@@ -245,7 +240,7 @@ def test_summary_equals_an_independent_computation_from_the_rows(small):
 
 
 def test_resume_with_more_realizations_extends_the_ensemble(small, tmp_path):
-    scene, res, _, _ = small
+    scene, res, _ = small
     out = tmp_path / "grow"
     two = run_ensemble(scene, out=out, realizations=2)
     assert [r["realization"] for r in two.rows] == [0, 0, 0, 1, 1, 1]
@@ -266,7 +261,7 @@ def test_resume_with_more_realizations_extends_the_ensemble(small, tmp_path):
 
 # ---- kill, interrupt, resume ------------------------------------------------------------------
 def test_killed_ensemble_resumes_to_the_uninterrupted_table(small, tmp_path):
-    scene, res, _, _ = small
+    scene, res, _ = small
     cut = tmp_path / "cut"
     proc = subprocess.Popen(
         [sys.executable, "-m", "voxsinter", "run", str(scene), "--out", str(cut), "--no-progress"],
@@ -305,7 +300,7 @@ def test_ctrl_c_inside_a_realization_then_resume_continues_that_study(small, tmp
     """A KeyboardInterrupt while step 1 of realization 1 is measured (as the study's first Ctrl-C
     does, after the step under way): the ensemble is marked interrupted with r00 complete, r01
     interrupted and r02 not run; --resume continues r01's study from its completed steps."""
-    scene, res, _, _ = small
+    scene, res, _ = small
     seeds = realization_seeds(11, 3)
     measure = study_loop.measure_step
 
@@ -337,7 +332,7 @@ def test_ctrl_c_inside_a_realization_then_resume_continues_that_study(small, tmp
 def test_a_failed_realization_is_recorded_and_the_summary_uses_the_others(
     small, tmp_path, monkeypatch
 ):
-    scene, res, _, _ = small
+    scene, res, _ = small
     seeds = realization_seeds(11, 3)
     real = E.run_study
 
@@ -371,7 +366,7 @@ def test_a_failed_realization_is_recorded_and_the_summary_uses_the_others(
 def test_every_realization_failed_is_a_failed_ensemble_and_exit_code_1(
     small, tmp_path, monkeypatch
 ):
-    scene, _, _, _ = small
+    scene, _, _ = small
 
     def always_fails(sub, out, **kwargs):
         raise RuntimeError("injected")
@@ -543,7 +538,7 @@ def test_realization_outputs_true_keeps_each_realizations_files(tmp_path):
 
 # ---- the entry points -------------------------------------------------------------------------
 def test_run_scene_and_the_command_line_dispatch_to_the_ensemble(small, tmp_path, capsys):
-    _, res, _, _ = small
+    _, res, _ = small
     single = tmp_path / "single.toml"
     single.write_text(_SMALL.replace("realizations = 3\n", ""))
     two = run_scene(single, out=tmp_path / "api", realizations=2)

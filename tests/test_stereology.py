@@ -30,8 +30,6 @@ from voxsinter.measure.image.stereology import (
     lattice_directions,
 )
 
-REPORT: dict = {}
-
 
 def measure(image, **kw):
     with warnings.catch_warnings():
@@ -100,8 +98,6 @@ def test_ball_radius_32_within_one_percent_13_directions():
     w = direction_weights(steps, np.ones(3))
     expected = 4 * math.pi * r * r * np.sum(w / npairs(im.shape, steps))
     m = measure(im, directions=13)
-    REPORT["ball13"] = m.sv_sv / expected - 1
-    print("ball13", REPORT["ball13"])
     assert m.method == "voxels-13"
     assert abs(m.sv_sv / expected - 1) < 0.01
     assert m.vv == pytest.approx(4 / 3 * math.pi * r**3 / n**3, rel=0.005)
@@ -183,11 +179,6 @@ def test_lamellae_random_orientations():
         m = measure(im, directions="iur", rng=rng, n_lines=4000)
         err["iur"].append(m.sv_sv / sv - 1)
     e3, e13, eiur = (np.array(err[k]) for k in (3, 13, "iur"))
-    REPORT["lamellae"] = {
-        k: (float(np.max(np.abs(v))), float(np.mean(v)), float(np.mean(np.abs(v))))
-        for k, v in (("3", e3), ("13", e13), ("iur", eiur))
-    }
-    print("lamellae", REPORT["lamellae"])
     # closed-form bounds of the quadratures: 3 axes in [2/3, 2/sqrt(3)] of S_V
     assert np.all(e3 > -1 / 3 - 0.03) and np.all(e3 < 2 / math.sqrt(3) - 1 + 0.03)
     assert np.max(np.abs(e13)) < 0.08
@@ -222,8 +213,6 @@ def test_two_balls_disc_converges():
         m = measure(lab, spacing=1.0 / n, directions=13)
         per_area = 2 * np.sum(w * np.abs(u @ normal_zyx) / (npairs(lab.shape, steps) / n**3))
         errors.append(m.sv_ss / per_area / area - 1)  # estimated disc area vs the closed form
-    REPORT["disc"] = errors
-    print("disc", REPORT["disc"])
     assert abs(errors[-1]) < 0.03
     assert abs(errors[-1]) < abs(errors[0])
 
@@ -243,8 +232,6 @@ def test_simple_cubic_against_closed_form():
                 m.sv_sv / exact.sv_sv - 1,
                 m.sv_ss / exact.sv_ss - 1,
             )
-    REPORT["simple_cubic"] = rows
-    print("simple_cubic", REPORT["simple_cubic"])
     for d in (13, "iur"):
         dv = [abs(rows[n, d][0]) for n in (64, 128, 256)]
         ds = [abs(rows[n, d][1]) for n in (64, 128, 256)]
@@ -279,7 +266,6 @@ def test_near_contact_gap_bias_is_first_order():
             c = Compact([mid - dist / 2 * e, mid + dist / 2 * e], [r, r], box=1.0)
             errs.append(measure(vs.voxelize(c, n), spacing=h, directions=13).sv_sv / expected - 1)
         deficit.append(float(np.mean(errs)))
-    print("near-contact deficit at R = 5, 10, 20 voxels", deficit)
     assert all(d < 0 for d in deficit)
     assert 0.3 < deficit[1] / deficit[0] < 0.7 and 0.3 < deficit[2] / deficit[1] < 0.7
 
@@ -297,7 +283,6 @@ def green_rows():
         for d in (13, "iur"):
             m = measure(lab, spacing=1.0 / n, directions=d, rng=2)
             rows[n, d] = (m.vv - exact.vv, m.sv_sv / exact.sv_sv - 1, m.sv_ss / exact.sv_ss - 1)
-    print("green", exact, rows)
     return exact, rows
 
 
