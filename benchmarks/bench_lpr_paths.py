@@ -19,7 +19,9 @@ the compact's outer surface while it shrinks) and on the same compact with agglo
 * the paired departure: LPR (mu_t = 0.01) and isotropic paths of the same compact for all six
   seeds, mean and seed-to-seed std of Sbar_SS(LPR) - Sbar_SS(iso) and its t statistic. Most of
   a path's seed-to-seed spread is shared by both models on the same compact, so this is the
-  error bar that tells whether LPR departs;
+  error bar that tells whether LPR departs (computed by
+  ``voxsinter.core.statistics.paired_differences``, as for the paired table of an ensemble
+  scene: the seeds are the realizations, the paths interpolated at each grid V_V^S the rows);
 * a step-size check on a 1,500-sphere compact: the path at max_move 0.05 against max_move 0.025
   (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
   converged in dt.
@@ -172,6 +174,9 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from voxsinter.core.results import ResultsTable
+    from voxsinter.core.statistics import paired_differences
+
     quick, tiny = ctx.quick, ctx.tiny
     n = 150 if tiny else (400 if quick else 5000)
     until = 0.7 if tiny else (0.75 if quick else 0.95)
@@ -258,7 +263,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
     # spread of the paired difference LPR - iso over seeds (mu_t = MU_TS[0]).
     paired = {}
     for kind in ("plain", "agglomerated"):
-        diffs = []
+        table = ResultsTable()  # one row per seed, model and grid point: paired by seed
         for seed in seeds:
             label = f"LPR {kind}, mu_t={MU_TS[0]:g}" + (
                 f", seed {seed}" if seed != seeds[0] else ""
@@ -278,29 +283,33 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
                 )
             if seed != seeds[0]:
                 keep(label, vv, sss)
-            on = grid <= float(np.max(vv)) + 1e-9
-            d = np.full(len(grid), np.nan)
-            d[on] = _at(vv, sss, grid[on]) - _at(*iso_seed[(kind, seed)], grid[on])
-            diffs.append(d)
-        diffs = np.array(diffs)
-        mean = diffs.mean(axis=0)
-        sd = diffs.std(axis=0, ddof=1)
-        t = mean / np.maximum(sd / np.sqrt(len(seeds)), 1e-12)
+            on = grid <= float(np.max(vv)) + 1e-9  # a grid point the LPR run did not reach: NaN
+            lpr = np.full(len(grid), np.nan)
+            lpr[on] = _at(vv, sss, grid[on])
+            iso_at = _at(*iso_seed[(kind, seed)], grid)
+            for variant, values in (("isotropic", iso_at), ("lpr", lpr)):
+                for g, v in zip(grid, values):
+                    table.append(
+                        dict(realization=seed, variant=variant, label=f"vv={g:.2f}",
+                             target_vv=float(g), sss=float(v))
+                    )  # fmt: skip
+        d = paired_differences(table, reference="isotropic")
+        mean, sd, t, n_pairs = (d.column(c) for c in ("sss_diff", "sss_diff_std", "sss_t", "n"))
         paired[kind] = (mean, sd)
-        for g, m, e, tg in zip(grid, mean, sd, t):
+        for g, m, e, tg, n_g in zip(grid, mean, sd, t, n_pairs):
             curves.append({"path": f"paired LPR - iso mean, {kind}", "vv": g, "sss": m})
             curves.append({"path": f"paired LPR - iso seed std, {kind}", "vv": g, "sss": e})
             rows.append(
                 dict(
                     name=f"paired {kind}, mu_t={MU_TS[0]:g}: Sbar_SS(LPR) - Sbar_SS(iso) at "
-                    f"V_V^S {g:.2f}, mean of {len(seeds)} seeds (std {e:.2g}, t {tg:.1f})",
+                    f"V_V^S {g:.2f}, mean of {n_g:g} seeds (std {e:.2g}, t {tg:.1f})",
                     value=float(m),
                     unit="",
                     sigma=float(tg),
                     summary=bool(np.isclose(g, 0.8) or np.isclose(g, grid[-1])),
                 )
             )
-        k = int(np.nanargmax(np.abs(t)))
+        k = int(np.nanargmax(np.abs(t))) if np.isfinite(t).any() else 0
         rows.append(
             dict(
                 name=f"paired {kind}, mu_t={MU_TS[0]:g}: largest |t| of the mean difference "

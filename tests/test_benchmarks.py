@@ -315,6 +315,34 @@ def test_exponent_of_power_law():
     assert math.isnan(exponent([10.0], [1.0]))
 
 
+def test_ensemble_scenes_load_in_every_mode():
+    """bench_ensemble runs the ensemble scenes shipped in data/: they load (variants and
+    realizations included) in every mode, ensemble_default is the default scene on 6
+    realizations, and the quick and tiny sizes only shrink them."""
+    import voxsinter as vs
+    from benchmarks.bench_ensemble import SCENES, scene_dict
+
+    default = vs.load_scene(ROOT / "data" / "default.toml")
+    for mode in ("full", "quick", "tiny"):
+        scenes = {name: scene_dict(name, mode) for name in SCENES}
+        for name, scene in scenes.items():
+            assert scene == vs.load_scene(scene), (mode, name)
+            k = scene["scene"]["realizations"]
+            assert k == 6 if mode == "full" else 2 <= k < 6, (mode, name)
+        assert [v["name"] for v in scenes["overlap"]["variants"]] == ["overlap_0.5", "overlap_5.7"]
+        assert [v["packing"]["mean_overlap"] for v in scenes["overlap"]["variants"]] == [
+            0.005, 0.057,
+        ]  # fmt: skip
+        assert [v["name"] for v in scenes["lpr"]["variants"]] == ["isotropic", "lpr"]
+        assert scenes["lpr"]["variants"][1]["sintering"] == {"model": "lpr", "mu_t": 0.01}
+        assert "packing" not in scenes["lpr"]["variants"][1]  # paired on the same green compacts
+    full = scene_dict("default")
+    assert {k: v for k, v in full.items() if k != "scene"} == {
+        k: v for k, v in default.items() if k != "scene"
+    }
+    assert full["scene"] == {**default["scene"], "name": full["scene"]["name"], "realizations": 6}
+
+
 # ---- tiny smoke runs (slow: python -m pytest -m slow tests/test_benchmarks.py) ---------------
 
 

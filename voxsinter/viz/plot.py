@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "plot_densification",
+    "plot_ensemble",
     "plot_peak_path",
     "plot_saf_ca_map",
     "plot_saf_ca_map_3d",
@@ -545,3 +546,157 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
     with atomic_path(path, suffix=path.suffix or ".png") as tmp:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
     return path
+
+
+def _groups(table: ResultsTable, key: str) -> dict:
+    """{value of ``key``: row indices}, in order of first appearance (one group, keyed None, when
+    the table has no such column)."""
+    if key not in table.columns:
+        return {None: list(range(len(table)))}
+    out: dict = {}
+    for i, row in enumerate(table.rows):
+        out.setdefault(row.get(key), []).append(i)
+    return out
+
+
+def _floats(table: ResultsTable, name: str) -> np.ndarray:
+    """A column as float64, NaN where a cell is empty or not a number (e.g. an all-empty
+    column read from CSV)."""
+    col = table.column(name)
+    if col.dtype != object:
+        return col
+    out = np.full(len(col), np.nan)
+    for k, v in enumerate(col):
+        try:
+            out[k] = float(v)
+        except (TypeError, ValueError):
+            pass
+    return out
+
+
+def _n_text(n: np.ndarray) -> str:
+    n = n[np.isfinite(n)].astype(int)
+    if not len(n):
+        return "n = ?"
+    lo, hi = int(n.min()), int(n.max())
+    return f"n = {lo}" if lo == hi else f"n = {lo}-{hi}"
+
+
+def plot_ensemble(
+    summary: ResultsTable,
+    *,
+    rows: ResultsTable | None = None,
+    source: str = "spheres_exact",
+    band: str = "std",
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Mean Sbar_SS against mean V_V^S over the realizations of an ensemble, with a spread band.
+
+    Parameters
+    ----------
+    summary : ResultsTable
+        The ensemble summary (`voxsinter.core.statistics.summarize_realizations`, the
+        ``summary.csv`` of an ensemble run): one row per variant and step with
+        ``<source>_vv_mean``, ``<source>_sss_mean``, ``<source>_sss_std``, ``<source>_sss_se``
+        and ``n``; a ``variant`` column (optional) draws one path per variant.
+    rows : ResultsTable, optional
+        The per-realization rows (an ensemble's ``results.csv``: ``realization``, ``variant``,
+        ``<source>_vv``, ``<source>_sss``, ...); when given, every realization's path is drawn
+        faintly in its variant's colour.
+    source : str
+        Measure source (column prefix): "spheres_exact", "voxels", "spheres_qmc", ...
+    band : {"std", "se"}
+        Half-width of the band: the seed-to-seed standard deviation of Sbar_SS (the spread of
+        one realization) or its standard error (the uncertainty of the mean).
+    ax : matplotlib Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    The band is vertical (Sbar_SS +- the chosen spread at each mean V_V^S); a NaN spread (fewer
+    than two realizations) draws no width. The legend gives each variant's number of
+    realizations (a range when some targets have fewer, e.g. after a failed realization).
+
+    Examples
+    --------
+    >>> from voxsinter.core.results import ResultsTable
+    >>> summary = ResultsTable([
+    ...     {"variant": "iso", "label": lab, "n": 6, "spheres_exact_vv_mean": vv,
+    ...      "spheres_exact_sss_mean": s, "spheres_exact_sss_std": 0.01,
+    ...      "spheres_exact_sss_se": 0.004}
+    ...     for lab, vv, s in [("green", 0.6, 0.0), ("vv=0.8", 0.8, 0.3), ("vv=0.9", 0.9, 0.5)]])
+    >>> fig = plot_ensemble(summary)
+    >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    ['iso (n = 6)']
+    """
+    if not isinstance(summary, ResultsTable):
+        raise TypeError(
+            "summary must be a ResultsTable (summarize_realizations, or ResultsTable.read_csv of "
+            f"an ensemble's summary.csv), got {type(summary).__name__}"
+        )
+    if band not in ("std", "se"):
+        raise ValueError(f"band must be 'std' or 'se', got {band!r}")
+    cols = (f"{source}_vv_mean", f"{source}_sss_mean", f"{source}_sss_{band}")
+    missing = [c for c in cols if c not in summary.columns]
+    if missing:
+        have = sorted({c[: -len("_sss_mean")] for c in summary.columns if c.endswith("_sss_mean")})
+        raise ValueError(
+            f"source {source!r} has no column {', '.join(missing)} in summary (sources with a "
+            f"mean Sbar_SS: {', '.join(have) or 'none'})"
+        )
+    if rows is not None:
+        if not isinstance(rows, ResultsTable):
+            raise TypeError(f"rows must be a ResultsTable or None, got {type(rows).__name__}")
+        missing = [c for c in (f"{source}_vv", f"{source}_sss") if c not in rows.columns]
+        if missing:
+            raise ValueError(f"rows has no column {', '.join(missing)} (source {source!r})")
+    fig, ax = _figure_axes(ax)
+    groups = _groups(summary, "variant")
+    colours = {v: f"C{k % 10}" for k, v in enumerate(groups)}
+    if rows is not None:
+        for v in _groups(rows, "variant"):
+            colours.setdefault(v, f"C{len(colours) % 10}")
+        x_all, y_all = _floats(rows, f"{source}_vv"), _floats(rows, f"{source}_sss")
+        order = _floats(rows, "step") if "step" in rows.columns else None
+        paths: dict = {}
+        for i, row in enumerate(rows.rows):
+            paths.setdefault((row.get("variant"), row.get("realization")), []).append(i)
+        for (v, r), idx in paths.items():
+            ii = np.array(idx)
+            if order is not None:
+                ii = ii[np.argsort(order[ii], kind="stable")]
+            ii = ii[np.isfinite(x_all[ii]) & np.isfinite(y_all[ii])]
+            (line,) = ax.plot(
+                x_all[ii], y_all[ii], color=colours[v], lw=0.7, alpha=0.35, zorder=1,
+                label="_nolegend_",
+            )  # fmt: skip
+            line.set_gid(f"realization {r}" + ("" if v is None else f" ({v})"))
+    x_all, y_all, w_all = (_floats(summary, c) for c in cols)
+    n_all = _floats(summary, "n") if "n" in summary.columns else np.full(len(summary), np.nan)
+    for v, idx in groups.items():
+        ii = np.array(idx)
+        ii = ii[np.isfinite(x_all[ii]) & np.isfinite(y_all[ii])]
+        ii = ii[np.argsort(x_all[ii], kind="stable")]
+        x, y, w = x_all[ii], y_all[ii], np.nan_to_num(w_all[ii], nan=0.0)
+        name = "ensemble" if v is None else str(v)
+        band_artist = ax.fill_between(
+            x, y - w, y + w, color=colours[v], alpha=0.25, lw=0, zorder=2, label="_nolegend_"
+        )
+        band_artist.set_gid(f"band {name}")
+        (line,) = ax.plot(
+            x, y, marker="o", ms=3.5, lw=1.6, color=colours[v], zorder=3,
+            label=f"{name} ({_n_text(n_all[ii])})",
+        )  # fmt: skip
+        line.set_gid(f"mean {name}")
+    ax.set_xlabel("V_V^S")
+    ax.set_ylabel("Sbar_SS")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(fontsize=8)
+    spread = "1 std (seed to seed)" if band == "std" else "1 standard error of the mean"
+    ax.set_title(title or f"mean over realizations ({source}), band: +- {spread}", fontsize=10)
+    return fig
