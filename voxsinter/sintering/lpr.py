@@ -402,6 +402,13 @@ def _dissipation(u, i, j, normal, d_ij, d_ji, w, v0, mu_n, mu_t):
     return float(phi)
 
 
+def _problem_for(compact, **settings) -> _Problem:
+    """The LPR problem of a compact (its rigid modes are fixed about the RVE centre)."""
+    if not isinstance(compact, Compact):
+        raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
+    return _Problem(**settings, center=compact.rve.mean(axis=0))
+
+
 def lpr_velocities(
     compact: Compact,
     *,
@@ -469,9 +476,8 @@ def lpr_velocities(
     >>> sol.fixed, round(float(sol.velocities[1, 0]), 12)  # approaches the fixed one at V0
     (0, -0.5)
     """
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
-    prob = _Problem(
+    prob = _problem_for(
+        compact,
         mu_n=mu_n,
         mu_t=mu_t,
         v0=v0,
@@ -480,7 +486,6 @@ def lpr_velocities(
         solver=solver,
         tol=tol,
         spin_drag=spin_drag,
-        center=compact.rve.mean(axis=0),
     )
     c = find_contacts(compact.centers, compact.radii)
     return prob.velocities(compact.centers, compact.radii, c.i, c.j)
@@ -1096,9 +1101,8 @@ def sinter_lpr(
     >>> bool(run.last.shrinkage > 0)
     True
     """
-    if not isinstance(compact, Compact):
-        raise TypeError(f"compact must be a voxsinter Compact, got {type(compact).__name__}")
-    prob = _Problem(
+    prob = _problem_for(
+        compact,
         mu_n=mu_n,
         mu_t=mu_t,
         v0=v0,
@@ -1107,7 +1111,6 @@ def sinter_lpr(
         solver=solver,
         tol=tol,
         spin_drag=spin_drag,
-        center=compact.rve.mean(axis=0),
     )
     if skin is None:
         skin = 0.25 * float(np.median(compact.radii)) if compact.n else 0.0
