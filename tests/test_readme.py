@@ -70,6 +70,8 @@ def test_readme_python_block_small(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
+# at full size the LPR run nears its stop and says so (a warning the README's user sees too)
+@pytest.mark.filterwarnings("default::voxsinter.core.errors.LPRBoundaryWarning")
 def test_readme_python_block_full_size(tmp_path, monkeypatch):
     ns = _run(_python_block(), tmp_path, monkeypatch)
     _check(ns, 256)
