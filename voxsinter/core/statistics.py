@@ -73,10 +73,8 @@ def _groups(rows: ResultsTable, by: tuple[str, ...]) -> dict[tuple, list[dict]]:
 
 
 def _values(group: list[dict], column: str) -> np.ndarray:
-    v = np.array([r.get(column) for r in group], dtype=object)
-    keep = np.array([isinstance(x, (int, float)) and not isinstance(x, bool) for x in v])
-    out = v[keep].astype(np.float64) if keep.any() else np.zeros(0)
-    return out[np.isfinite(out)]
+    """The finite values of ``column`` in the rows of a group."""
+    return np.array([r[column] for r in group if _is_value(r.get(column))], dtype=np.float64)
 
 
 def _spread(x: np.ndarray) -> tuple[float, float, float]:
@@ -201,11 +199,8 @@ def paired_differences(
             row["n"] = len(pairs)
             for c in columns:
                 d = np.array(
-                    [
-                        float(a[c]) - float(b[c])
-                        for a, b in pairs
-                        if _is_value(a.get(c)) and _is_value(b.get(c))
-                    ]
+                    [a[c] - b[c] for a, b in pairs if _is_value(a.get(c)) and _is_value(b.get(c))],
+                    dtype=np.float64,
                 )
                 mean, std, se = _spread(d)
                 row[f"{c}_diff"], row[f"{c}_diff_std"], row[f"{c}_diff_se"] = mean, std, se
