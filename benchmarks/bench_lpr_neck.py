@@ -7,12 +7,10 @@ For each size (full: 10,000, 30,000 and 100,000 requested particles; quick: 2,00
 tiny: 500) three LPR runs of the same ``vs.pack(n, rng=0)`` compact, each in its own process (so
 that its peak resident memory is its own): the point-contact law with PARDISO, the finite-neck
 law with PARDISO, the neck law with the AMG-CG solve (``solver="amg"``). Each takes ``--steps``
-steps (default 6; 2 at 100,000 for the two PARDISO runs, whose steps take many minutes there on
-the shared machine, so that their "median" is the one step after the first) and the median over
-the steps after the first is kept of: the contacts + assembly + solve time, the
+steps (default 6, at every size) and the median over the steps after the first is kept of: the contacts + assembly + solve time, the
 solve alone, the whole step's wall time (with the V_V^S measure, "qmc" with 2^16 points), and the
 AMG iterations. ``--long K``: the 100,000-particle neck AMG run takes K steps instead (default
-50 in full mode; the committed run used 20) and its mean V_V^S gain per step over them projects
+50 in full mode) and its mean V_V^S gain per step over them projects
 the steps and hours to V_V^S = 0.95 at the default max_move 0.01 (a projection, stated as one:
 densification slows down as it goes on). ``--summary-only`` runs nothing and writes the CSV from
 the finished runs and, for a run still going, from its steps so far in the log.
@@ -38,8 +36,6 @@ from ._common import Run, context, headless, parser
 
 THREADS = dict(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 CONFIGS = (("point", "pardiso"), ("neck", "pardiso"), ("neck", "amg"))
-# a PARDISO step at 100,000 takes minutes on the shared machine: the first and one more
-PARDISO_STEPS_100K = 2
 
 
 def one(n: int, law: str, solver: str, steps: int) -> dict:
@@ -202,7 +198,7 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False) -
         for law, solver in CONFIGS if n < 100_000 else CONFIGS[::-1]:
             k = steps
             if n >= 100_000:
-                k = long_steps if solver == "amg" else min(steps, PARDISO_STEPS_100K)
+                k = long_steps if solver == "amg" else steps
             if (n, law, solver, k) in done:
                 r = done[(n, law, solver, k)]
             elif summary_only:
