@@ -92,3 +92,16 @@ def test_the_patterns():
     assert HEADING.findall("## 12. Beyond the reference\n### 12.1 not this\n") == [
         ("12", "Beyond the reference")
     ]
+
+
+def test_docs_have_no_control_characters_and_balanced_delimiters():
+    # a backslash sequence written through a non-raw string turns \times, \boldsymbol, \frac
+    # and \rvert into a tab, a backspace, a form feed and a line break; the first three leave
+    # control characters, the last an unmatched \lvert
+    for path in [*sorted((ROOT / "docs").glob("*.md")), ROOT / "README.md", ROOT / "CHANGELOG.md"]:
+        text = path.read_text(encoding="utf-8")
+        bad = sorted({hex(ord(ch)) for ch in text if ord(ch) < 32 and ch != "\n"})
+        assert not bad, f"{path.name}: control characters {bad}"
+        pairs = (("\\lvert", "\\rvert"), ("\\lVert", "\\rVert"), ("\\left[", "\\right]"))
+        for left, right in pairs:
+            assert text.count(left) == text.count(right), f"{path.name}: {left} vs {right}"
