@@ -47,6 +47,7 @@ to 12; ``--tiny``: 1,000 spheres, 1 realization, R/h 3 and 6.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -102,25 +103,38 @@ def run(ctx: Run) -> list[dict]:
     vs.sphere_topology(vs.simple_cubic(0.8), spanning=False)  # compile the numba kernel
     for n in sz["n"]:
         c = vs.sinter_isotropic(green(n, 0), vv=[0.90])[0]
-        t0 = time.perf_counter()
+        load = os.getloadavg()[0]
+        w0, c0 = time.perf_counter(), time.process_time()
         t = vs.sphere_topology(c, spanning=False)
-        dt = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        dt, dt_cpu = time.perf_counter() - w0, time.process_time() - c0
+        w0, c0 = time.perf_counter(), time.process_time()
         vs.void_spanning(c)
-        ds = time.perf_counter() - t0
+        ds, ds_cpu = time.perf_counter() - w0, time.process_time() - c0
         target = TARGETS_S.get(n)
+        # the work is single-threaded (gudhi, numpy): its CPU time is its wall time on an idle
+        # machine, and it stays so on a shared one, where the wall time does not
         row = dict(
-            name=f"sphere_topology, {n} requested ({c.n} spheres), V_V 0.90",
-            value=dt,
+            name=f"sphere_topology, {n} requested ({c.n} spheres), V_V 0.90, CPU time",
+            value=dt_cpu,
             unit="s",
+            wall_s=dt,
+            load=load,
             b0=t.b0,
             b1=t.b1,
             b2=t.b2,
         )
         if target is not None:
-            row.update(target=f"< {target:g} s", passed=bool(dt < target))
+            row.update(target=f"< {target:g} s", passed=bool(dt_cpu < target))
         rows.append(row)
-        rows.append(dict(name=f"void_spanning, {n} requested, V_V 0.90", value=ds, unit="s"))
+        rows.append(
+            dict(
+                name=f"void_spanning, {n} requested, V_V 0.90, CPU time",
+                value=ds_cpu,
+                unit="s",
+                wall_s=ds,
+                load=load,
+            )
+        )
 
     ctx.write_csv(rows)  # every part is saved as it completes
     print_rows(rows)

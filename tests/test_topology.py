@@ -185,6 +185,17 @@ def test_simple_cubic_closed_pores(radius):
     assert np.all(np.abs(t.pore_volumes - cell_void) <= 4 * t.pore_volume_errors + 1e-12)
 
 
+@pytest.mark.parametrize("precision", ["fast", "safe"])
+@pytest.mark.parametrize(("radius", "spans"), [(SQ2 / 2 - 1e-6, True), (SQ2 / 2 + 1e-6, False)])
+def test_spanning_at_the_channel_closure(radius, spans, precision):
+    # the channels along the axes close at R/a = sqrt(2)/2 exactly: a millionth of the spacing
+    # either side decides, with the floating-point alpha values as with gudhi's safe ones
+    n = N_CELLS
+    c = lattice(sc_points(n), radius)
+    got = vs.void_spanning(c, window=((0.2,) * 3, (n - 0.2,) * 3), precision=precision)
+    assert got == (spans,) * 3
+
+
 def test_simple_cubic_above_closure():
     t = vs.sphere_topology(lattice(sc_points(2), SQ3 / 2 + 1e-3), window=((0,) * 3, (2,) * 3))
     assert (t.b0, t.b1, t.b2, t.euler) == (1, 0, 0, 1)

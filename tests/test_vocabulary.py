@@ -266,10 +266,6 @@ OWN: dict[tuple[str, str], tuple[Word, str]] = {
         Word("Monte Carlo points per bisection state", ("int",), 2**16),
         "measured at every bisection step: a smaller budget",
     ),
-    ("void_spanning", "precision"): (
-        Word("gudhi predicates", ("str",), "safe", frozenset({"fast", "safe", "exact"})),
-        "the six wall balls' huge weights need gudhi's safe predicates",
-    ),
     ("measure_file", "extrapolate"): (
         Word("report the resolved headline", ("bool",), True),
         "a lab image is reported with its resolution bias by default (issue 27)",

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -119,6 +120,18 @@ class SphereTopology:
         return row
 
 
+def _by_dimension(sims: list) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """gudhi's (vertices, filtration) pairs as a vertex array and a filtration array per
+    dimension 0..3 (a comprehension per dimension: a loop with appends took twice as long)."""
+    verts, filt = [], []
+    for d in range(4):
+        sel = [p for p in sims if len(p[0]) == d + 1]
+        flat = np.fromiter(chain.from_iterable(p[0] for p in sel), dtype=np.int64)
+        verts.append(flat.reshape(-1, d + 1))
+        filt.append(np.fromiter((p[1] for p in sel), dtype=np.float64, count=len(sel)))
+    return verts, filt
+
+
 class _Complex:
     """The weighted alpha complex of balls: Betti numbers, simplices, void components."""
 
@@ -129,25 +142,11 @@ class _Complex:
         self.n = n
         ac = gudhi.AlphaComplex(points=centers, weights=radii * radii, precision=precision)
         st = ac.create_simplex_tree()
-        tets, tet_f, tris, tri_f = [], [], [], []
-        k_simplices: list[list] = [[], [], [], []]
-        for s, f in st.get_simplices():
-            d = len(s) - 1
-            if d == 3:
-                tets.append(s)
-                tet_f.append(f)
-            elif d == 2:
-                tris.append(s)
-                tri_f.append(f)
-            if f <= 0.0:
-                k_simplices[d].append(s)
-        self.k_simplices = [
-            np.array(v, dtype=np.int64).reshape(-1, d + 1) for d, v in enumerate(k_simplices)
-        ]
-        self.tets = np.array(tets, dtype=np.int64).reshape(-1, 4)
-        self.tet_f = np.array(tet_f, dtype=np.float64)
-        self.tris = np.array(tris, dtype=np.int64).reshape(-1, 3)
-        self.tri_f = np.array(tri_f, dtype=np.float64)
+        # one pass through gudhi's iterator (its cost per simplex is the floor), then numpy
+        verts, filt = _by_dimension(list(st.get_simplices()))
+        self.k_simplices = [v[f <= 0.0] for v, f in zip(verts, filt)]
+        self.tets, self.tet_f = verts[3], filt[3]
+        self.tris, self.tri_f = verts[2], filt[2]
         if homology:  # gudhi's persistent homology of K, a second route to the Betti numbers
             st.prune_above_filtration(0.0)
             st.compute_persistence(persistence_dim_max=True)
@@ -416,7 +415,7 @@ def sphere_topology(
 
 
 def void_spanning(
-    compact: Compact, /, *, window: float | ArrayLike | None = None, precision: str = "safe"
+    compact: Compact, /, *, window: float | ArrayLike | None = None, precision: str = "fast"
 ) -> tuple[bool, bool, bool]:
     """Whether the void inside a window connects its opposite faces, along x, y and z.
 
@@ -426,7 +425,12 @@ def void_spanning(
     window : (2, 3) array_like or float, optional
         Default ``compact.rve``.
     precision : {"fast", "safe", "exact"}
-        gudhi's ``AlphaComplex`` precision (the wall balls are large: "safe" by default).
+        gudhi's ``AlphaComplex`` precision. "fast" (the default) computes the alpha values in
+        floating point: with the wall balls' squared radii ~1e8 times the window's, a sphere
+        may be misjudged as touching a wall when its gap is under about 1e-7 of the window's
+        side, a hundred times less than the walls' own departure from the faces (below);
+        "safe" is three times slower (5.5 s against 2.0 s at 13,857 spheres) and gave the same
+        answers at V_V^S 0.90, 0.965, 0.97 and 0.975 on the default compact.
 
     Returns
     -------
