@@ -7,13 +7,14 @@ For each size (full: 10,000, 30,000 and 100,000 requested particles; quick: 2,00
 tiny: 500) three LPR runs of the same ``vs.pack(n, rng=0)`` compact, each in its own process (so
 that its peak resident memory is its own): the point-contact law with PARDISO, the finite-neck
 law with PARDISO, the neck law with the AMG-CG solve (``solver="amg"``). Each takes ``--steps``
-steps (default 6, at every size) and the median over the steps after the first is kept of: the contacts + assembly + solve time, the
-solve alone, the whole step's wall time (with the V_V^S measure, "qmc" with 2^16 points), and the
-AMG iterations. ``--long K``: the 100,000-particle neck AMG run takes K steps instead (default
-50 in full mode) and its mean V_V^S gain per step over them projects
-the steps and hours to V_V^S = 0.95 at the default max_move 0.01 (a projection, stated as one:
-densification slows down as it goes on). ``--summary-only`` runs nothing and writes the CSV from
-the finished runs and, for a run still going, from its steps so far in the log.
+steps (default 6, at every size) and the median over the steps after the first is kept of: the
+contacts + assembly + solve time, the solve alone, the whole step's wall time (with the V_V^S
+measure, "qmc" with 2^16 points), and the AMG iterations. ``--long K``: the 100,000-particle
+neck AMG run takes K steps instead (default 50 in full mode) and its mean V_V^S gain per step
+over them projects the steps and hours to V_V^S = 0.95 at the default max_move 0.01 (a
+projection, stated as one: densification slows down as it goes on). ``--summary-only`` runs
+nothing and writes the CSV from the finished runs and, for a run still going, from its steps so
+far in the log.
 
 Background runs use one thread (MKL_NUM_THREADS = OMP_NUM_THREADS = 1, set before numpy loads)
 on a shared 2-core machine; PARDISO with both cores is faster than here. Targets (issue 25): the

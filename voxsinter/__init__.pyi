@@ -102,6 +102,7 @@ from .sintering.lpr import lpr_velocities as lpr_velocities
 from .sintering.lpr import sinter_lpr as sinter_lpr
 from .sintering.pore_closure import PoreClosure as PoreClosure
 from .sintering.pore_closure import pore_closure as pore_closure
+from .sintering.pore_closure import pore_closure_path as pore_closure_path
 from .sintering.run import SinterState as SinterState
 from .sintering.run import sinter as sinter
 from .workflow.ensemble import EnsembleResult as EnsembleResult

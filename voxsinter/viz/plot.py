@@ -9,6 +9,7 @@ of this module in the same shape.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -870,7 +871,11 @@ def _topology_x(table: ResultsTable) -> np.ndarray:
 
 
 def plot_open_closed_porosity(
-    table: ResultsTable, *, ax: Axes | None = None, title: str | None = None
+    table: ResultsTable,
+    *,
+    closure: dict | None = None,
+    ax: Axes | None = None,
+    title: str | None = None,
 ) -> Figure:
     """The Archimedes chart: open and closed porosity of the RVE against V_V^S.
 
@@ -880,6 +885,9 @@ def plot_open_closed_porosity(
         A study's results, with the ``topology_*`` columns of ``measures.topology = true``
         (exact porosity, closed porosity and its standard error, open porosity) and
         ``vv_reference``.
+    closure : dict, optional
+        :meth:`voxsinter.PoreClosure.as_row` of the study: its two events are drawn as
+        vertical lines with their V_V^S brackets shaded.
     ax : matplotlib Axes, optional
     title : str, optional
 
@@ -910,6 +918,13 @@ def plot_open_closed_porosity(
                 color="C0", label="open")  # fmt: skip
     ax.errorbar(x, closed, yerr=2 * np.nan_to_num(err), fmt="-s", ms=4, capsize=3, color="C3",
                 label="closed (±2 s.e.)")  # fmt: skip
+    for name, what, color in (("closed_half", "closed = half", "C3"),
+                              ("stop_spanning", "void stops spanning", "C2")):  # fmt: skip
+        v = float((closure or {}).get(f"vv_{name}") or math.nan)
+        if math.isfinite(v):
+            lo, hi = closure[f"vv_{name}_low"], closure[f"vv_{name}_high"]  # type: ignore[index]
+            ax.axvspan(lo, hi, color=color, alpha=0.12, lw=0)
+            ax.axvline(v, color=color, ls="--", lw=1, label=f"{what}: V_V^S {v:.4f}")
     ax.set_xlabel("V_V^S")
     ax.set_ylabel("porosity of the RVE")
     ax.grid(True, lw=0.4, alpha=0.5)

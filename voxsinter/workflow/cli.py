@@ -57,6 +57,7 @@ def _cmd_run(args) -> int:
     rows = res.rows
     print(f"results in {res.out} ({len(rows)} steps, {seconds:.1f} s)")
     _print_rows(rows)
+    _print_pore_closure(res.manifest.get("pore_closure"))
     return 0
 
 
@@ -77,6 +78,19 @@ def _print_summary(summary) -> None:
             for p in prefixes
         )
         print(f"{r.get('variant', ''):>12} {r['label']:>9} {r['n']:>3} {cells}")
+
+
+def _print_pore_closure(pc: dict | None) -> None:
+    """The two pore events with their V_V^S brackets (pore_closure.csv)."""
+    if not pc:
+        return
+    for name, what in (
+        ("closed_half", "closed porosity = porosity / 2"),
+        ("stop_spanning", "void stops spanning the RVE"),
+    ):
+        v, lo, hi = (pc[f"vv_{name}{s}"] for s in ("", "_low", "_high"))
+        at = "not reached" if v is None else f"V_V^S {v:.4f} (between {lo:.4f} and {hi:.4f})"
+        print(f"pore closure ({pc['method']}): {what}: {at}")
 
 
 def _print_rows(rows) -> None:

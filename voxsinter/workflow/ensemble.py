@@ -30,6 +30,10 @@ The results folder ``out`` holds:
   ``n``, the realizations each used;
 * ``paired.csv``    :func:`voxsinter.core.statistics.paired_differences` against the first
   variant (with two variants or more);
+* ``pore_closure.csv`` every study's pore-closure point (``measures.pore_closure``: the V_V^S
+  where the closed porosity reaches half the porosity and where the void stops spanning the
+  RVE, with their brackets), and ``pore_closure_summary.csv`` their mean, seed-to-seed
+  standard deviation and standard error per variant;
 * ``figures/ensemble_sss_vs_vv.png``  the mean Sbar_SS path with its seed-to-seed spread
   (``outputs.figures``);
 * ``manifest.json`` the scene, the seeds, every realization's status (``complete``, ``failed``
@@ -694,6 +698,12 @@ def run_prepared(
         summary.to_csv(root / "summary.csv")
     if paired is not None and len(paired):
         paired.to_csv(root / "paired.csv")
+    closure = _gather_pore_closure(root, names, records)
+    if len(closure):
+        closure.to_csv(root / "pore_closure.csv")
+        closure_summary = summarize_realizations(closure, by=("variant",))
+        closure_summary.to_csv(root / "pore_closure_summary.csv")
+        manifest["pore_closure"] = [_finite_or_none(r) for r in closure_summary.rows]
     timings["summary"] = round(time.perf_counter() - t1, 4)
     if scene["outputs"]["figures"] and len(summary):
         t1 = time.perf_counter()
@@ -761,6 +771,26 @@ def _gather(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTa
             table = ResultsTable.read_csv(_study_dir(root, r, name) / "results.csv")
             lead = {"realization": r, "variant": name, "seed": rec["seed"]}
             rows.extend({**lead, **row} for row in table.rows)
+    return ResultsTable(rows, columns=LEADING_COLUMNS)
+
+
+def _finite_or_none(row: dict) -> dict:
+    """A row for JSON: NaN (an event not reached, a spread of one) as None."""
+    return {k: None if isinstance(v, float) and v != v else v for k, v in row.items()}
+
+
+def _gather_pore_closure(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTable:
+    """Every complete study's pore-closure point (its pore_closure.csv), one row each."""
+    rows: list[dict] = []
+    for r in sorted(records):
+        rec = records[r]
+        for name in names:
+            if (rec.get("variants") or {}).get(name, {}).get("status") != "complete":
+                continue
+            path = _study_dir(root, r, name) / "pore_closure.csv"
+            if path.is_file():
+                lead = {"realization": r, "variant": name, "seed": rec["seed"]}
+                rows.extend({**lead, **row} for row in ResultsTable.read_csv(path).rows)
     return ResultsTable(rows, columns=LEADING_COLUMNS)
 
 

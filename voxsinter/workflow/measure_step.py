@@ -19,6 +19,7 @@ import numpy as np
 from voxsinter.core.compact import Compact
 from voxsinter.core.defaults import SAF_RANGE
 from voxsinter.core.errors import UnderResolvedWarning
+from voxsinter.core.results import ResultsTable
 from voxsinter.measure.image.io import write_tiff
 from voxsinter.measure.image.maps import SafCaMap, saf_ca_maps
 from voxsinter.measure.image.render import voxel_spacing, voxelize
@@ -28,11 +29,12 @@ from voxsinter.measure.image.tessellation import CellTable
 from voxsinter.measure.image.tessellation_sections import tessellate_sections
 from voxsinter.measure.spheres.sampling import sphere_measures
 from voxsinter.measure.spheres.topology import sphere_topology
+from voxsinter.sintering.pore_closure import PoreClosure, pore_closure, pore_closure_path
 from voxsinter.sintering.run import SinterState
 from voxsinter.workflow.results_folder import ResultsFolder
 from voxsinter.workflow.stages import Step
 
-__all__ = ["MapSeries", "MeasuredStep", "measure_step", "reload_step"]
+__all__ = ["MapSeries", "MeasuredStep", "measure_pore_closure", "measure_step", "reload_step"]
 
 
 @dataclass
@@ -250,3 +252,43 @@ def reload_step(folder: ResultsFolder, row: dict, maps: MapSeries) -> None:
     if wants_tessellation(folder.scene, row) and path.exists():
         compact = Compact.load(path)
         maps.add(_tessellate(folder, compact, None, dict(row)), row["vv_reference"], row["step"])
+
+
+# bisection bracket of the study's pore-closure point (in V_V^S): about 8 exact topologies
+PORE_CLOSURE_VV_TOL = 2e-3
+
+
+def measure_pore_closure(folder: ResultsFolder, green: Compact) -> PoreClosure | None:
+    """The study's pore-closure point, written to pore_closure.csv and the manifest.
+
+    ``measures.pore_closure``: "bisection" locates both events by bisection on exact topology
+    of the isotropically grown green compact (:func:`~voxsinter.pore_closure`, V_V^S bracket
+    2 x :data:`PORE_CLOSURE_VV_TOL`); "path" reads them off the study's own steps
+    (:func:`~voxsinter.pore_closure_path`, bracketed by the steps); "auto" is "bisection" for
+    the isotropic model (the same states the study walks through) and "path" otherwise (LPR,
+    mass-conserving shrinkage) and "none" without ``measures.topology``; "none" skips it.
+    "path" needs ``measures.topology``.
+    """
+    scene = folder.scene
+    how = scene["measures"]["pore_closure"]
+    if how == "auto":
+        how = "bisection" if scene["sintering"]["model"] == "isotropic" else "path"
+        if not scene["measures"]["topology"]:
+            how = "none"
+    if how == "none" or (how == "path" and not scene["measures"]["topology"]):
+        return None
+    with folder.timer("pore_closure"):
+        if how == "bisection":
+            pc = pore_closure(
+                green,
+                vv_tol=PORE_CLOSURE_VV_TOL,
+                rng=folder.seeds["spheres"],
+            )
+        else:
+            pc = pore_closure_path(folder.table.rows)
+    ResultsTable([pc.as_row()]).to_csv(folder.out / "pore_closure.csv")
+    # NaN (an event not reached) as None: JSON has no NaN
+    folder.manifest["pore_closure"] = {
+        k: None if isinstance(v, float) and math.isnan(v) else v for k, v in pc.as_row().items()
+    }
+    return pc

@@ -60,7 +60,9 @@ def write_final_outputs(folder: ResultsFolder, green: Compact, maps: MapSeries) 
             )
             if "topology_porosity" in folder.table.columns:
                 plot.save_figure(
-                    plot.plot_open_closed_porosity(folder.table),
+                    plot.plot_open_closed_porosity(
+                        folder.table, closure=folder.manifest.get("pore_closure")
+                    ),
                     figures / "porosity_open_closed.png",
                 )
                 plot.save_figure(

@@ -313,6 +313,13 @@ SCHEMA: dict[str, dict[str, tuple]] = {
             "exact topology of each step: Betti numbers, Euler characteristic, open and closed"
             " porosity, void spanning (vs.sphere_topology)",
         ),
+        "pore_closure": (
+            "auto",
+            _choice("auto", "bisection", "path", "none"),
+            "pore-closure point (closed porosity = porosity / 2, void stops spanning):"
+            " bisection on the isotropically grown green compact, read off the steps, or auto"
+            " (bisection for the isotropic model, else the steps)",
+        ),
         "map_weight": (
             "number",
             _choice("number", "area"),

@@ -15,7 +15,12 @@ from collections.abc import Callable, Iterator
 from contextlib import closing, contextmanager
 
 from voxsinter.core.defaults import CHECKPOINT_SECONDS
-from voxsinter.workflow.measure_step import MapSeries, measure_step, reload_step
+from voxsinter.workflow.measure_step import (
+    MapSeries,
+    measure_pore_closure,
+    measure_step,
+    reload_step,
+)
 from voxsinter.workflow.outputs import write_final_outputs, write_step_figures
 from voxsinter.workflow.results_folder import ResultsFolder
 from voxsinter.workflow.stages import make_green, plan_steps, step_states
@@ -126,6 +131,7 @@ def run_folder(
                 folder.write_manifest("running", steps=labels)
         if stop.is_set():
             raise KeyboardInterrupt
+        measure_pore_closure(folder, green)
         write_final_outputs(folder, green, maps)
     except KeyboardInterrupt:
         folder.write_csv()
