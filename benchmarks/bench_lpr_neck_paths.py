@@ -12,14 +12,20 @@ mu_t = 0.01, v0 = "size", max_move = 0.05, exact sphere measures of the fixed RV
 Each path's Sbar_SS is interpolated at V_V^S = 0.70, 0.75, ..., and
 ``vs.paired_differences`` gives per kind and V_V^S the mean neck - point difference over the
 seeds, its seed-to-seed std and its t statistic (the seeds are the realizations). Full mode
-uses ``--n`` = 1,000 requested spheres (the issue asked for 5,000; 24 runs of 5,000, or of
-2,000, did not fit in an evening's CPU time on the shared machine: a 2,000-sphere run took
-415 s), quick 400 and 2 seeds to 0.75, tiny 150 to 0.70. With 1,000 spheres the agglomerated
-compacts stop at the boundary rule (the compact's surface a mean radius from the RVE) near
-V_V^S 0.93, so their table ends at 0.90. Results are written after every run (partial files
-are usable). Writes
-lpr_neck_paths.csv (the paired table and the run times), lpr_neck_paths_curves.csv (every path)
-and lpr_neck_paths.png.
+uses ``--n`` = 2,000 requested spheres, quick 400 and 2 seeds to 0.75, tiny 150 to 0.70. The issue
+asked for 5,000: the 24 runs of 2,000 took 31 minutes of one core at load about 3 (35-226 s a
+run, 146-604 steps), so 5,000 (~2.5x per step) is about an hour and a half of one core, more
+than this round's shared machine had beside the other runs. The agglomerated compacts of
+2,000 stop at the boundary rule (the compact's surface a mean radius from the RVE) at V_V^S
+0.935-0.95, so their 0.95 row has one seed. Results are written after every run (partial files
+are usable).
+
+Measured (results/lpr_neck_paths.csv, 2026-12-19, 6 seeds of 2,000 requested spheres): the
+neck - point difference of Sbar_SS is at most 5e-6 in magnitude at V_V^S 0.70-0.85 plain and
+2e-5 at 0.90-0.95 (|t| <= 2.4), and at most 4.3e-4 agglomerated (t <= 1.6): a hundred times
+below the LPR - isotropic difference of the same kind of compacts (-0.02 to -0.03
+agglomerated). Writes lpr_neck_paths.csv (the paired table and the run times),
+lpr_neck_paths_curves.csv (every path) and lpr_neck_paths.png.
 """
 
 from __future__ import annotations
@@ -62,7 +68,7 @@ def run(ctx: Run, n=None, n_seeds=None, until=None) -> list[dict]:
     import voxsinter as vs
     from voxsinter.core.results import ResultsTable
 
-    n = n or (150 if ctx.tiny else (400 if ctx.quick else 1000))
+    n = n or (150 if ctx.tiny else (400 if ctx.quick else 2000))
     until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
     seeds = tuple(range(1, (n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)) + 1))
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
