@@ -68,6 +68,17 @@ def test_path_without_topology_columns_is_refused():
 
 
 # ---- studies ----------------------------------------------------------------------------------
+# exact sphere measures and topology only: no voxels, cells, TIFFs, figures or views
+_QUIET = """
+[measures]
+spheres = ["exact"]
+voxels = 0
+tessellation = false
+[outputs]
+tiff = false
+figures = false
+views = false
+"""
 _ISO = """
 [scene]
 seed = 3
@@ -75,15 +86,7 @@ seed = 3
 n = 500
 [sintering]
 vv = [0.9, 0.95, 0.965, 0.975, 0.985, 0.99]
-[measures]
-spheres = ["exact"]
-voxels = 0
-tessellation = false
-[outputs]
-tiff = false
-figures = true
-views = false
-"""
+""" + _QUIET.replace("figures = false", "figures = true")
 
 
 def _csv(path):
@@ -129,7 +132,8 @@ def test_isotropic_study_bisects_and_its_own_steps_bracket_the_same_events(iso_s
     assert (res.out / "figures" / "porosity_open_closed.png").is_file()
 
 
-_LPR = """
+_LPR = (
+    """
 [scene]
 seed = 5
 [packing]
@@ -140,17 +144,12 @@ model = "lpr"
 contact_law = "neck"
 vv = [0.64, 0.68]
 max_move = 0.05
-[measures]
-spheres = ["exact"]
-voxels = 0
-tessellation = false
-[outputs]
-tiff = false
-figures = false
-views = false
 """
+    + _QUIET
+)
 
-_AGGLOMERATED = """
+_AGGLOMERATED = (
+    """
 [scene]
 seed = 9
 [packing]
@@ -161,15 +160,9 @@ void_radius = 0.12
 [sintering]
 model = "mass_conserving"
 vv = [0.8, 0.9]
-[measures]
-spheres = ["exact"]
-voxels = 0
-tessellation = false
-[outputs]
-tiff = false
-figures = false
-views = false
 """
+    + _QUIET
+)
 
 
 @pytest.mark.parametrize("text", [_LPR, _AGGLOMERATED], ids=["lpr", "agglomerated"])
@@ -202,7 +195,8 @@ def test_pore_closure_none_and_without_topology(tmp_path):
 
 
 # ---- ensembles --------------------------------------------------------------------------------
-_ENSEMBLE = """
+_ENSEMBLE = (
+    """
 [scene]
 seed = 13
 realizations = 3
@@ -210,15 +204,9 @@ realizations = 3
 n = 300
 [sintering]
 vv = [0.8]
-[measures]
-spheres = ["exact"]
-voxels = 0
-tessellation = false
-[outputs]
-tiff = false
-figures = false
-views = false
 """
+    + _QUIET
+)
 
 
 def test_ensemble_summary_gives_the_pore_closure_with_its_seed_spread(tmp_path):

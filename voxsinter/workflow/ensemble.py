@@ -760,17 +760,22 @@ def _read_previous(root: Path, scene: dict) -> dict[int, dict]:
     return {int(rec["realization"]): rec for rec in old.get("realizations", [])}
 
 
-def _gather(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTable:
-    """Every row of every complete study, realization by realization, variants in order."""
-    rows: list[dict] = []
+def _complete_studies(root: Path, names: list[str], records: dict[int, dict]):
+    """(leading columns, study folder) of every complete study, realization by realization,
+    variants in order."""
     for r in sorted(records):
         rec = records[r]
         for name in names:
-            if (rec.get("variants") or {}).get(name, {}).get("status") != "complete":
-                continue
-            table = ResultsTable.read_csv(_study_dir(root, r, name) / "results.csv")
-            lead = {"realization": r, "variant": name, "seed": rec["seed"]}
-            rows.extend({**lead, **row} for row in table.rows)
+            if (rec.get("variants") or {}).get(name, {}).get("status") == "complete":
+                lead = {"realization": r, "variant": name, "seed": rec["seed"]}
+                yield lead, _study_dir(root, r, name)
+
+
+def _gather(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTable:
+    """Every row of every complete study, realization by realization, variants in order."""
+    rows: list[dict] = []
+    for lead, study in _complete_studies(root, names, records):
+        rows.extend({**lead, **row} for row in ResultsTable.read_csv(study / "results.csv").rows)
     return ResultsTable(rows, columns=LEADING_COLUMNS)
 
 
@@ -782,15 +787,10 @@ def _finite_or_none(row: dict) -> dict:
 def _gather_pore_closure(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTable:
     """Every complete study's pore-closure point (its pore_closure.csv), one row each."""
     rows: list[dict] = []
-    for r in sorted(records):
-        rec = records[r]
-        for name in names:
-            if (rec.get("variants") or {}).get(name, {}).get("status") != "complete":
-                continue
-            path = _study_dir(root, r, name) / "pore_closure.csv"
-            if path.is_file():
-                lead = {"realization": r, "variant": name, "seed": rec["seed"]}
-                rows.extend({**lead, **row} for row in ResultsTable.read_csv(path).rows)
+    for lead, study in _complete_studies(root, names, records):
+        if (study / "pore_closure.csv").is_file():
+            table = ResultsTable.read_csv(study / "pore_closure.csv")
+            rows.extend({**lead, **row} for row in table.rows)
     return ResultsTable(rows, columns=LEADING_COLUMNS)
 
 
