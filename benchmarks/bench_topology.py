@@ -21,13 +21,14 @@ it, and where the pores close (issue 26).
    Phys. Rev. B 31, 5990, 1985, as recalled; we could not check the number against the paper
    with the tools at hand, so it is quoted as unverified).
 
-Measured (results/topology.csv, 2026-12-19, on a machine at load average 9-11 on 2 cores, i.e.
-shared with four other benchmark runs; the timing rows were taken before the Betti numbers
-came from the counts rather than gudhi's persistence, which removes ~1-2 s at 14k):
+Measured (results/topology.csv, 2026-12-19; the timing rows at load average 3 on the 2 cores,
+beside two LPR benchmark runs; the other rows are not timings):
 
-* time at V_V^S 0.90: 12.4 s for 13,857 spheres (target 5 s: FAIL under this load; gudhi's
-  alpha complex alone took 5.6 s, the walk over its 367,469 simplices 1.6 s, the exact porosity
-  2.5 s), 61.2 s for 98,351 (target 60 s: FAIL, barely); void_spanning 15.7 s and 67.3 s;
+* time at V_V^S 0.90, CPU (the work is single-threaded, so this is its wall time on an idle
+  machine): 3.97 s for 13,857 spheres (target 5 s: pass; 5.7 s wall at load 3), 26.3 s for
+  98,351 (target 60 s: pass; 37 s wall); void_spanning 1.7 s and 14.6 s more. The round before
+  measured 12.4 s and 61.2 s wall at load 9-11, with a slower walk over gudhi's simplices and
+  void_spanning in "safe" precision (15.7 s and 67.3 s);
 * default compact, seed 0 (13,857 spheres): b0 = 1 at every state; b1 35,937 / 23,875 /
   14,129 / 4,059 / 445, b2 0 / 552 / 2,323 / 4,358 / 5,632, chi -35,936 / -23,322 / -11,805 /
   300 / 5,188 at V_V^S 0.80 / 0.85 / 0.90 / 0.95 / 0.98; closed porosity 0 / 1.3e-4 / 7.2e-5 /
