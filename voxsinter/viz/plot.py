@@ -925,6 +925,7 @@ def plot_open_closed_porosity(
             lo, hi = closure[f"vv_{name}_low"], closure[f"vv_{name}_high"]  # type: ignore[index]
             ax.axvspan(lo, hi, color=color, alpha=0.12, lw=0)
             ax.axvline(v, color=color, ls="--", lw=1, label=f"{what}: V_V^S {v:.4f}")
+            ax.set_xlim(right=max(float(np.max(x)), hi) + 0.01)  # the event off the edge
     ax.set_xlabel("V_V^S")
     ax.set_ylabel("porosity of the RVE")
     ax.grid(True, lw=0.4, alpha=0.5)
