@@ -623,12 +623,7 @@ def _solve_direct(K, b, backend, tol, bnorm):
 def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
     """AMG-CG with hierarchy reuse: (x, iterations, setup seconds); a failure with a reused
     hierarchy is retried once with a new one before it raises."""
-    from voxsinter.sintering._lpr_solve_amg import (
-        amg_hierarchy,
-        neck_pcg,
-        preconditioner,
-        refresh_hierarchy,
-    )
+    from voxsinter.sintering._lpr_solve_amg import amg_hierarchy, neck_pcg, refresh_hierarchy
 
     cache = SolverCache() if cache is None else cache
     setup = 0.0
@@ -645,7 +640,7 @@ def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
             t0 = time.perf_counter()
             refresh_hierarchy(cache.ml, K)
             setup += time.perf_counter() - t0
-        M = preconditioner(cache.ml)
+        M = cache.ml.aspreconditioner(cycle="V")
         try:
             x1, its, _ = neck_pcg(Kc, b, M, x0=x, tol=tol, vtol=vtol, maxiter=maxiter)
         except LPRSolveError:

@@ -9,12 +9,6 @@ of iterations. The pieces:
   modes of the particles as the candidate vectors B: the three translations and the three
   rotations, v_k = omega x (x_k - x_c), w_k = omega (per particle 6 dofs, the angular ones in
   the scaled unknowns R_k w_k).
-* **Single-precision V-cycle.** The hierarchy is built and applied in float32 (CG, its
-  residuals and both stopping rules stay in float64): a preconditioner needs only to be close
-  to K^-1, and its rounding (~1e-7) is far below what AMG leaves anyway, while the V-cycle's
-  sparse products, memory bound, move half the bytes. Measured at 10,000 particles over 6
-  steps (machine at load 4): 0.12 s per iteration against 0.20 s in float64, with as many
-  iterations (21-33 against 20-28) and the same centres to 1e-8 R.
 * **Warm start** from the previous step's velocities.
 * **Reuse.** The hierarchy is kept (:class:`~voxsinter.sintering._lpr_assembly.SolverCache`)
   while the unknowns and the listed contact pairs stay the same and the iterations stay below
@@ -44,15 +38,14 @@ import scipy.sparse as sp
 
 from voxsinter.core.errors import LPRSolveError
 
-__all__ = ["amg_hierarchy", "neck_pcg", "preconditioner", "refresh_hierarchy"]
+__all__ = ["amg_hierarchy", "neck_pcg", "refresh_hierarchy"]
 
 # pyamg's smoothed-aggregation default smoother on BSR matrices
 _SMOOTHER = ("block_gauss_seidel", {"sweep": "symmetric"})
 
 
 def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
-    """A pyamg smoothed-aggregation hierarchy of K with near-null space B (6 columns), in
-    single precision (module docstring; apply it with :func:`preconditioner`).
+    """A pyamg smoothed-aggregation hierarchy of K with near-null space B (6 columns).
 
     pyamg estimates spectral radii from a start drawn from numpy's global random state; it is
     seeded here (and restored afterwards), so that the same K always gives the same hierarchy.
@@ -63,8 +56,8 @@ def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
     np.random.seed(20251219)  # noqa: NPY002
     try:
         return pyamg.smoothed_aggregation_solver(
-            K.astype(np.float32),
-            B=np.asarray(B, dtype=np.float32),
+            K,
+            B=B,
             symmetry="hermitian",
             coarse_solver="splu",
             max_coarse=600,
@@ -86,18 +79,8 @@ def refresh_hierarchy(ml, K: sp.bsr_matrix) -> None:
     """
     from pyamg.relaxation.smoothing import change_smoothers
 
-    ml.levels[0].A = K.astype(np.float32)
+    ml.levels[0].A = K
     change_smoothers(ml, _SMOOTHER, _SMOOTHER)
-
-
-def preconditioner(ml):
-    """One single-precision V-cycle of ``ml`` as a float64 map r -> M r."""
-    cycle = ml.aspreconditioner(cycle="V")
-
-    def apply(r: np.ndarray) -> np.ndarray:
-        return cycle.matvec(r.astype(np.float32)).astype(np.float64)
-
-    return apply
 
 
 def neck_pcg(
