@@ -22,6 +22,14 @@ neck AMG step at 100,000 under 15 s and at least 5x faster than PARDISO on the s
 peak RSS at 100,000 under 8 GB. Every finished run is appended to lpr_neck_runs.jsonl and
 reused by a later call with the same sizes and steps (so a stopped benchmark continues). Writes
 lpr_neck.csv, lpr_neck.png, lpr_neck_runs.jsonl and lpr_neck.log (every step).
+
+Measured (results/lpr_neck.csv, 2026-12-19, one thread per run, load 2-4 on the 2 cores):
+median s/step point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 3.98;
+29,247: 22.1 / 25.4 / 14.2; 98,351: 252 / 224 / 32.6 (AMG-CG 6.9x neck PARDISO, target 5x:
+pass; target 15 s: FAIL; 25 iterations; the cold first step fell back to PARDISO). Peak RSS at
+98,351: 5.6 / 5.6 / 6.2 GB (target 8 GB: pass). The 98,351 AMG-CG run took 12 steps (--long 12),
+too few and too close to green for its V_V^S projection to mean anything (qmc V_V^S moves by
+less than its noise in 12 steps of max_move 0.01).
 """
 
 from __future__ import annotations
