@@ -237,3 +237,20 @@ def test_ensemble_summary_gives_the_pore_closure_with_its_seed_spread(tmp_path):
         assert vs.sphere_topology(
             vs.sinter_isotropic(green, vv=[float(r["vv_stop_spanning_high"]) + 5e-4])[0]
         ).spans == (False, False, False)
+
+
+def test_voxel_steps_carry_the_image_topology_beside_the_exact(tmp_path):
+    scene = tmp_path / "v.toml"
+    text = "[scene]\nseed = 2\n[packing]\nn = 300\n[sintering]\nvv = [0.75]\n" + _QUIET
+    scene.write_text(text.replace("voxels = 0", "voxels = 48"))
+    res = run_scene(scene, out=tmp_path / "v", progress=False)
+    for r in res.rows.rows:
+        assert r["voxels_r_over_h"] > 0  # the resolution the image counts were taken at
+        # the void of these open compacts spans the RVE along every axis, exactly and in the
+        # image with either void connectivity
+        assert (r["topology_spans_x"], r["topology_spans_y"], r["topology_spans_z"]) == (1,) * 3
+        assert r["voxels_topology_spans_6"] == r["voxels_topology_spans_26"] == 3.0
+        for c in (6, 26):
+            assert 0.0 <= r[f"voxels_topology_closed_porosity_{c}"] <= 1 - r["voxels_vv"]
+        # 26-connected void merges what 6-connected void keeps apart: never more closed void
+        assert r["voxels_topology_closed_porosity_26"] <= r["voxels_topology_closed_porosity_6"]

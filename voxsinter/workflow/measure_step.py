@@ -27,6 +27,7 @@ from voxsinter.measure.image.sections import grid_shape, pixels_per_radius
 from voxsinter.measure.image.stereology import extrapolate_rendered, image_measures
 from voxsinter.measure.image.tessellation import CellTable
 from voxsinter.measure.image.tessellation_sections import tessellate_sections
+from voxsinter.measure.image.topology import image_topology
 from voxsinter.measure.spheres.sampling import sphere_measures
 from voxsinter.measure.spheres.topology import sphere_topology
 from voxsinter.sintering.pore_closure import PoreClosure, pore_closure, pore_closure_path
@@ -172,6 +173,9 @@ def _voxel_measures(folder: ResultsFolder, step: Step, compact: Compact, row: di
     _keep_resolution_notes(folder, step, caught, say)
     folder.table.add_measures(row, "voxels", m)
     row["voxels_r_over_h"] = pixels_per_radius(compact, spacing)
+    if ms["topology"]:
+        with timer("image_topology"):
+            _image_topology_row(row, solid, spacing)
     if ms["extrapolate"]:
         with timer("image_measures_extrapolated"), warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UnderResolvedWarning)
@@ -184,6 +188,24 @@ def _voxel_measures(folder: ResultsFolder, step: Step, compact: Compact, row: di
         with timer("tiff"):
             write_tiff(folder.out / "tiff" / f"step_{k:02d}.tif", image, spacing=spacing)
     return solid
+
+
+def _image_topology_row(row: dict, solid: np.ndarray, spacing) -> None:
+    """The voxel RVE's topology beside the exact one (docs/model.md §13), at the image's own
+    R/h (``voxels_r_over_h``; the counts do not converge as a power of h, so they are not
+    extrapolated): Euler characteristic per unit volume with both connectivity pairs (compare
+    ``topology_euler_density``), closed porosity as void not touching the image border with
+    6- and 26-connected void (the RVE's border counts as open, which the exact
+    ``topology_closed_porosity`` does not), and the number of axes the void spans."""
+    t = image_topology(solid, spacing=spacing)
+    row.update(
+        voxels_topology_euler_density_26_6=t.euler_density_26_6,
+        voxels_topology_euler_density_6_26=t.euler_density_6_26,
+        voxels_topology_closed_porosity_6=t.closed_porosity_6,
+        voxels_topology_closed_porosity_26=t.closed_porosity_26,
+        voxels_topology_spans_6=float(sum(t.spans_6)),
+        voxels_topology_spans_26=float(sum(t.spans_26)),
+    )
 
 
 def _keep_resolution_notes(folder: ResultsFolder, step: Step, caught, say) -> None:
