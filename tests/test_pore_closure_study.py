@@ -182,7 +182,7 @@ def test_lpr_and_agglomerated_studies_carry_the_topology_and_a_path_closure(text
     (pc,) = _csv(res.out / "pore_closure.csv")
     assert pc["method"] == "path"
     # far from closure at V_V^S <= 0.9: both events not reached, and said so
-    assert pc["vv_closed_half"] == "nan" or math.isnan(float(pc["vv_closed_half"]))
+    assert math.isnan(float(pc["vv_closed_half"]))
     assert math.isnan(float(pc["vv_stop_spanning"]))
     assert all(r["topology_spans_x"] == 1.0 for r in rows)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import os
 import shutil
 import sys
@@ -586,6 +587,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(_joined_negative_sizes(sys.argv[1:] if argv is None else argv))
+    # tifffile logs what it finds wrong in a damaged file before it raises; the reader's own
+    # error names the file and the problem, so the user sees that one message, not both
+    logging.getLogger("tifffile").setLevel(logging.CRITICAL)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

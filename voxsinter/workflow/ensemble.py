@@ -78,7 +78,7 @@ import numpy as np
 from voxsinter.core.atomic import write_text
 from voxsinter.core.results import ResultsTable
 from voxsinter.core.statistics import paired_differences, summarize_realizations
-from voxsinter.workflow.results_folder import write_manifest
+from voxsinter.workflow.results_folder import json_row, write_manifest
 from voxsinter.workflow.scene import (
     apply_variant,
     curve_sources,
@@ -703,7 +703,7 @@ def run_prepared(
         closure.to_csv(root / "pore_closure.csv")
         closure_summary = summarize_realizations(closure, by=("variant",))
         closure_summary.to_csv(root / "pore_closure_summary.csv")
-        manifest["pore_closure"] = [_finite_or_none(r) for r in closure_summary.rows]
+        manifest["pore_closure"] = [json_row(r) for r in closure_summary.rows]
     timings["summary"] = round(time.perf_counter() - t1, 4)
     if scene["outputs"]["figures"] and len(summary):
         t1 = time.perf_counter()
@@ -777,11 +777,6 @@ def _gather(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTa
     for lead, study in _complete_studies(root, names, records):
         rows.extend({**lead, **row} for row in ResultsTable.read_csv(study / "results.csv").rows)
     return ResultsTable(rows, columns=LEADING_COLUMNS)
-
-
-def _finite_or_none(row: dict) -> dict:
-    """A row for JSON: NaN (an event not reached, a spread of one) as None."""
-    return {k: None if isinstance(v, float) and v != v else v for k, v in row.items()}
 
 
 def _gather_pore_closure(root: Path, names: list[str], records: dict[int, dict]) -> ResultsTable:

@@ -32,7 +32,7 @@ from voxsinter.measure.spheres.sampling import sphere_measures
 from voxsinter.measure.spheres.topology import sphere_topology
 from voxsinter.sintering.pore_closure import PoreClosure, pore_closure, pore_closure_path
 from voxsinter.sintering.run import SinterState
-from voxsinter.workflow.results_folder import ResultsFolder
+from voxsinter.workflow.results_folder import ResultsFolder, json_row
 from voxsinter.workflow.stages import Step
 
 __all__ = ["MapSeries", "MeasuredStep", "measure_pore_closure", "measure_step", "reload_step"]
@@ -309,8 +309,5 @@ def measure_pore_closure(folder: ResultsFolder, green: Compact) -> PoreClosure |
         else:
             pc = pore_closure_path(folder.table.rows)
     ResultsTable([pc.as_row()]).to_csv(folder.out / "pore_closure.csv")
-    # NaN (an event not reached) as None: JSON has no NaN
-    folder.manifest["pore_closure"] = {
-        k: None if isinstance(v, float) and math.isnan(v) else v for k, v in pc.as_row().items()
-    }
+    folder.manifest["pore_closure"] = json_row(pc.as_row())
     return pc

@@ -109,6 +109,12 @@ def write_manifest(
     write_text(Path(out) / "manifest.json", json.dumps(manifest, indent=2, default=str))
 
 
+def json_row(row: dict) -> dict:
+    """A row for the manifest: NaN (an event not reached, a spread of one value) as None, since
+    JSON has no NaN."""
+    return {k: None if isinstance(v, float) and v != v else v for k, v in row.items()}
+
+
 def stage_seeds(master: int) -> dict[str, int]:
     """Independent child seeds for every random stage, derived from the master seed.
 
