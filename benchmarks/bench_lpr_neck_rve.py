@@ -1,24 +1,34 @@
 """An agglomerated compact with 14,301 spheres in the RVE sintered by the finite-neck LPR law.
 
     python -m benchmarks.bench_lpr_neck_rve [--quick | --tiny] [--out DIR] [--work DIR]
+                                            [--seed S]
 
 The reference asked for about 10,000 spheres in the RVE for agglomerated compacts; with the room
 LPR needs around the RVE that is tens of thousands of particles, hours per realization with the
-point-contact law and a direct solver. Here: ``vs.pack`` of 39,242 spheres in the 1.4 box (CV
-0.24, 0.5% overlap, rng 1), so that about 14,301 lie in the RVE [0.2, 1.2]^3 (2.744 times
-fewer), agglomerated with ``vs.agglomerate(n_voids=25, void_radius=0.08, rng=101)``, then
+point-contact law and a direct solver. Here, for realization S (default 1): ``vs.pack`` of 39,242
+spheres in the 1.4 box (CV 0.24, 0.5% overlap, rng S), so that about 14,301 lie in the RVE
+[0.2, 1.2]^3 (2.744 times fewer), agglomerated with ``vs.agglomerate(n_voids=25,
+void_radius=0.08, rng=100 + S)`` (voids of about 3.7 mean radii), then
 
 * LPR with ``contact_law="neck"`` (``solver="auto"``: AMG-CG at this size), mu_n 0.1,
   mu_t 0.01, max_move 0.05, exact measures of the fixed RVE at every step, from green to
-  V_V^S 0.95, checkpointed to ``--work`` (default ``lpr-neck-rve/``) every 2 minutes so that a
-  stopped run continues (run the same command again);
-* isotropic sintering of the same compact (``vs.densification_curve``, 25 states);
+  V_V^S 0.95 or the boundary rule, checkpointed to ``--work`` (default ``lpr-neck-rve/``) every
+  2 minutes so that a stopped run continues (run the same command again); the states at the map
+  targets are kept there too, as they are passed;
+* isotropic sintering of the same compact (``vs.densification_curve``, 25 states from green);
 * Sbar_SS against V_V^S of both, and SAF-CA maps (``vs.tessellate_sections`` at R/h 12, 4
   planes per axis, edge cells out; ``vs.saf_ca_maps``, 20 bins, SAF 0.6 .. 1, by number) at
-  V_V^S 0.75, 0.85, 0.90, 0.95 for both, with the peak paths (``vs.peak_path``).
+  those of V_V^S 0.75, 0.85, 0.90, 0.95 the run reached, for both, with the peak paths
+  (``vs.peak_path``).
 
-Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes lpr_neck_rve.csv,
-lpr_neck_rve_paths.png and lpr_neck_rve_maps.png.
+The compact shrinks by about 17% on the way to 0.95, and the RVE's margin of 0.2 in the 1.4 box
+does not last: realization 1 stopped by the boundary rule (the outer surface within one mean
+radius of the RVE) at V_V^S 0.932, step 551 (2026-12-20). Reaching 0.95 with 14,301 spheres in the
+RVE needs a box of about 1.6 (some 58,000 spheres).
+
+Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
+lpr_neck_rve_seedS.csv, lpr_neck_rve_seedS_paths.csv (both paths), lpr_neck_rve_seedS_paths.png
+and lpr_neck_rve_seedS_maps.png.
 """
 
 from __future__ import annotations
@@ -60,21 +70,36 @@ def _maps(states, vvs):
     return maps, vs.peak_path(maps)
 
 
-def run(ctx: Run, work: str | None = None) -> list[dict]:
-    """The benchmark (module docstring)."""
+def _save_compact(path: Path, c) -> None:
+    tmp = path.with_suffix(".part.npz")
+    np.savez(tmp, centers=c.centers, radii=c.radii, box=c.box, rve=c.rve)
+    tmp.replace(path)  # a stopped run never leaves a half-written state behind
+
+
+def _load_compact(path: Path):
+    import voxsinter as vs
+
+    with np.load(path) as d:
+        return vs.Compact(d["centers"], d["radii"], box=d["box"], rve=d["rve"])
+
+
+def run(ctx: Run, work: str | None = None, seed: int = 1) -> list[dict]:
+    """The benchmark (module docstring) for one realization, ``seed``."""
     import voxsinter as vs
 
     z = _sizes(ctx)
     work = Path(work or "lpr-neck-rve")
     work.mkdir(parents=True, exist_ok=True)
+    tag = f"seed{seed}"
     t0 = time.perf_counter()
-    green = vs.pack(z["n"], box=BOX, cv=0.24, mean_overlap=0.005, rng=1).replace(rve=RVE)
-    green = vs.agglomerate(green, n_voids=25, void_radius=0.08, rng=101)
+    green = vs.pack(z["n"], box=BOX, cv=0.24, mean_overlap=0.005, rng=seed).replace(rve=RVE)
+    green = vs.agglomerate(green, n_voids=25, void_radius=0.08, rng=100 + seed)
     in_rve = int(np.sum(np.all((green.centers >= RVE[0]) & (green.centers <= RVE[1]), axis=1)))
     rows = [
-        dict(name="spheres in the box", value=green.n, unit="spheres"),
-        dict(name="sphere centres in the RVE", value=in_rve, unit="spheres"),
-        dict(name="packing + agglomeration", value=time.perf_counter() - t0, unit="s"),
+        dict(name=f"{tag}: spheres in the box", value=green.n, unit="spheres"),
+        dict(name=f"{tag}: sphere centres in the RVE", value=in_rve, unit="spheres"),
+        dict(name=f"{tag}: mean radius", value=float(np.mean(green.radii)), unit="box"),
+        dict(name=f"{tag}: packing + agglomeration", value=time.perf_counter() - t0, unit="s"),
     ]
     targets = [v for v in TARGETS if v <= z["until"] + 1e-9]
     t0 = time.perf_counter()
@@ -87,47 +112,54 @@ def run(ctx: Run, work: str | None = None) -> list[dict]:
         max_move=0.05,
         vv_method="exact",
         rng=0,
-        checkpoint=work / "lpr_neck_rve_checkpoint.npz",
+        checkpoint=work / f"lpr_neck_rve_{tag}_checkpoint.npz",
         resume=True,
         progress=True,
         lazy=True,
     )
-    picked, k = [], 0
+    # the states at the map targets are kept in the work folder as they are passed, so that a
+    # resumed run (whose states start at its checkpoint) still has them all
+    picked_file = {g: work / f"lpr_neck_rve_{tag}_vv{g:.2f}.npz" for g in targets}
     for st in run:
-        while k < len(targets) and st.vv >= targets[k]:
-            picked.append(st.compact)
-            k += 1
-    lpr_path = np.array(run.history and [(h["vv"], h["sss"]) for h in run.history], dtype=float)
+        for g in targets:
+            if st.vv >= g and not picked_file[g].exists():
+                _save_compact(picked_file[g], st.compact)
+    picked = [_load_compact(picked_file[g]) for g in targets if picked_file[g].exists()]
+    lpr_path = np.array([(h["vv"], h["sss"]) for h in run.history], dtype=float)
     rows += [
-        dict(name="LPR neck: status", value=run.status, unit=""),
-        dict(name="LPR neck: steps", value=run.last.step, unit="steps"),
-        dict(name="LPR neck: V_V^S reached", value=run.last.vv, unit="V_V^S"),
-        dict(name="LPR neck: wall time of this call", value=time.perf_counter() - t0, unit="s"),
+        dict(name=f"{tag}: LPR neck: status", value=run.status, unit=""),
+        dict(name=f"{tag}: LPR neck: steps", value=run.last.step, unit="steps"),
+        dict(name=f"{tag}: LPR neck: V_V^S reached", value=run.last.vv, unit="V_V^S"),
+        dict(name=f"{tag}: LPR neck: wall time of this call", value=time.perf_counter() - t0,
+             unit="s"),  # fmt: skip
     ]
-    iso = vs.densification_curve(green, vv=np.linspace(run.states[0].vv, z["until"], 25)[1:],
+    green_vv = float(lpr_path[0, 0])  # the history starts at the green state, resumed or not
+    iso = vs.densification_curve(green, vv=np.linspace(green_vv, z["until"], 25)[1:],
                                  method="exact")  # fmt: skip
-    iso_path = np.c_[iso.column("spheres_vv"), iso.column("spheres_sss")]
-    iso_states = vs.sinter_isotropic(green, vv=targets[: len(picked)])
-    for g in targets[: len(picked)]:
-        mono = np.maximum.accumulate(lpr_path[:, 0])
+    iso_path = np.r_[[lpr_path[0]], np.c_[iso.column("spheres_vv"), iso.column("spheres_sss")]]
+    mono = np.maximum.accumulate(lpr_path[:, 0])
+    for g in np.round(np.arange(0.65, run.last.vv + 1e-9, 0.05), 2):
         d = np.interp(g, mono, lpr_path[:, 1]) - np.interp(g, iso_path[:, 0], iso_path[:, 1])
-        rows.append(dict(name=f"Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
+        rows.append(dict(name=f"{tag}: Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
                          value=float(d), unit=""))  # fmt: skip
+    curves = [dict(path="LPR neck", vv=a, sss=b) for a, b in lpr_path]
+    curves += [dict(path="isotropic", vv=a, sss=b) for a, b in iso_path]
+    ctx.write_csv(curves, f"{tag}_paths")
     vvs = targets[: len(picked)]
     maps = {}
     if len(vvs) >= 2:
         maps["LPR neck"] = _maps(picked, vvs)
-        maps["isotropic"] = _maps(list(iso_states), vvs)
+        maps["isotropic"] = _maps(list(vs.sinter_isotropic(green, vv=vvs)), vvs)
         for name, (_, path) in maps.items():
-            rows.append(dict(name=f"{name}: SAF-CA peak moves", value=" ".join(path.moves),
+            rows.append(dict(name=f"{tag}: {name}: SAF-CA peak moves", value=" ".join(path.moves),
                              unit=""))  # fmt: skip
-    ctx.write_csv(rows)
+    ctx.write_csv(rows, tag)
     print_rows(rows)
-    _figures(ctx, lpr_path, iso_path, maps, vvs)
+    _figures(ctx, tag, lpr_path, iso_path, maps, vvs)
     return rows
 
 
-def _figures(ctx, lpr_path, iso_path, maps, vvs):
+def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -139,9 +171,9 @@ def _figures(ctx, lpr_path, iso_path, maps, vvs):
     ax.set_xlabel("V_V^S")
     ax.set_ylabel("Sbar_SS")
     ax.legend()
-    ax.set_title("agglomerated compact, 14,301 spheres requested in the RVE")
+    ax.set_title(f"agglomerated compact, 14,301 spheres requested in the RVE ({tag})")
     fig.tight_layout()
-    fig.savefig(ctx.file("png", "paths"), dpi=110)
+    fig.savefig(ctx.file("png", f"{tag}_paths"), dpi=110)
     plt.close(fig)
     if not maps:
         return
@@ -155,16 +187,17 @@ def _figures(ctx, lpr_path, iso_path, maps, vvs):
             ax.plot(path.log_ca, path.saf, "-", color="w", lw=1.2)
             ax.plot([path.log_ca[k]], [path.saf[k]], "o", mfc="none", mec="r", ms=9)
     fig.tight_layout()
-    fig.savefig(ctx.file("png", "maps"), dpi=100)
+    fig.savefig(ctx.file("png", f"{tag}_maps"), dpi=100)
     plt.close(fig)
 
 
 def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--work", default=None, help="folder of the run's checkpoint")
+    ap.add_argument("--seed", type=int, default=1, help="realization (packing rng; voids 100 + it)")
     args = ap.parse_args(argv)
     headless()
-    run(context(args, __file__), work=args.work)
+    run(context(args, __file__), work=args.work, seed=args.seed)
     return 0
 
 
