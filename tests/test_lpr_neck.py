@@ -186,13 +186,46 @@ def test_amg_equals_direct_within_the_stated_tolerance():
     assert a.info.residual <= 1e-8
 
 
+def test_contraction_start_is_exact_on_its_subspace_and_never_worse_than_zero():
+    """The Galerkin start: exact when the solution is a contraction plus a translation (any SPD
+    K), and no farther from the solution than zero in the energy norm on a real neck system."""
+    rng = np.random.default_rng(3)
+    x = rng.random((30, 3))
+    want = np.c_[-0.2 * (x - x.mean(axis=0)) + [0.1, -0.3, 0.05], np.zeros((30, 3))].ravel()
+    Q = rng.standard_normal((180, 180))
+    K = Q @ Q.T + 180 * np.eye(180)  # dense SPD, unrelated to the subspace
+    np.testing.assert_allclose(S.contraction_start(K, K @ want, x), want, rtol=0, atol=1e-12)
+
+
+def test_cold_amg_step_starts_closer_than_zero(monkeypatch):
+    """Without a warm start the AMG solve begins at the Galerkin contraction start, which on a
+    real neck system is much closer to the solution than zero in the energy norm."""
+    import scipy.sparse.linalg as spla
+
+    c = big_lattice()
+    seen = {}
+    real = A.neck_pcg
+
+    def spy(K, b, M, *, x0, **kw):
+        seen.update(K=K, b=b.copy(), x0=None if x0 is None else x0.copy())
+        return real(K, b, M, x0=x0, **kw)
+
+    monkeypatch.setattr(A, "neck_pcg", spy)
+    L.lpr_velocities(c, contact_law="neck", solver="amg")
+    K, b, x0 = seen["K"], seen["b"], seen["x0"]
+    assert x0 is not None
+    xs = spla.spsolve(K.tocsc(), b)
+    energy = lambda e: float(e @ (K @ e))  # noqa: E731
+    assert energy(x0 - xs) < 0.1 * energy(xs)
+
+
 def test_failed_amg_solve_falls_back_to_direct_with_a_warning(monkeypatch):
     c = big_lattice()
 
     def fail(*args, **kwargs):
         raise LPRSolveError("forced", residual=1.0, solver="amg")
 
-    monkeypatch.setattr(S, "neck_pcg", fail)
+    monkeypatch.setattr(A, "neck_pcg", fail)
     with pytest.warns(LPRSolverWarning, match="solved directly"):
         sol = L.lpr_velocities(c, contact_law="neck", solver="amg")
     assert sol.info.solver == "direct"

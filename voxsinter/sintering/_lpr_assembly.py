@@ -44,6 +44,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from voxsinter.core.errors import LPRSolveError
+from voxsinter.sintering._lpr_solve_amg import (
+    amg_hierarchy,
+    contraction_start,
+    neck_pcg,
+    refresh_hierarchy,
+)
 
 __all__ = [
     "Factor",
@@ -511,7 +517,8 @@ def solve(
     tol : float
         Required relative residual ||K x - b|| / ||b||.
     x0 : (N,) ndarray, optional
-        Start (warm start from the previous step).
+        Start (warm start from the previous step). Without one, "amg" starts from the best
+        uniform contraction plus translation (``contraction_start`` of the AMG module).
     centers : (N / 6, 3) ndarray
         Particle centres (rigid-body modes for AMG).
     cache : SolverCache, optional
@@ -547,7 +554,8 @@ def solve(
     if maxiter is None:
         maxiter = max(1000, min(N, 20000))
     x = np.zeros(N) if x0 is None else np.array(x0, dtype=np.float64)
-    if not np.all(np.isfinite(x)):
+    cold = x0 is None or not np.all(np.isfinite(x))
+    if cold:
         x = np.zeros(N)
     key = (N, key)
     setup = 0.0
@@ -570,6 +578,8 @@ def solve(
                     its += k
                     x = x + y
             elif backend == "amg":
+                if cold and centers is not None:
+                    x = contraction_start(Kc, b, np.asarray(centers, dtype=np.float64))
                 x, its, setup = _solve_amg(
                     K, Kc, b, x, centers, length, cache, key, tol, vtol, min(maxiter, 200)
                 )
@@ -623,8 +633,6 @@ def _solve_direct(K, b, backend, tol, bnorm):
 def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
     """AMG-CG with hierarchy reuse: (x, iterations, setup seconds); a failure with a reused
     hierarchy is retried once with a new one before it raises."""
-    from voxsinter.sintering._lpr_solve_amg import amg_hierarchy, neck_pcg, refresh_hierarchy
-
     cache = SolverCache() if cache is None else cache
     setup = 0.0
     for attempt in range(2):
