@@ -47,7 +47,7 @@ THREADS = dict(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1
 CONFIGS = (("point", "pardiso"), ("neck", "pardiso"), ("neck", "amg"))
 
 
-def one(n: int, law: str, solver: str, steps: int) -> dict:
+def one(n: int, law: str, solver: str, steps: int, max_move: float = 0.01) -> dict:
     """Run ``steps`` LPR steps on vs.pack(n, rng=0); per-step timings and peak RSS (GB)."""
     import resource
 
@@ -63,6 +63,7 @@ def one(n: int, law: str, solver: str, steps: int) -> dict:
         contact_law=law,
         solver=solver,
         max_steps=steps,
+        max_move=max_move,
         vv_method="qmc",
         n_points=2**16,
         rng=0,
@@ -114,6 +115,8 @@ def one(n: int, law: str, solver: str, steps: int) -> dict:
         first_solve=rows[0]["solve"] if rows else float("nan"),
         vv0=run.states[0].vv,
         vv=run.last.vv,
+        max_move=max_move,
+        rebuilds=int(sum(r["setup"] > 0.2 * r["solve"] for r in rows if r["solver"] == "amg")),
         peak_rss_gb=rss,
         backends=sorted({r["backend"] for r in rows}),
     )
@@ -171,14 +174,14 @@ def _from_log(log) -> dict:
     return res
 
 
-def _child(n, law, solver, steps, log):
+def _child(n, law, solver, steps, log, max_move=0.01):
     env = dict(os.environ, **THREADS)
     cmd = [
         sys.executable,
         "-m",
         "benchmarks.bench_lpr_neck",
         "--one",
-        f"{n},{law},{solver},{steps}",
+        f"{n},{law},{solver},{steps},{max_move}",
     ]
     with open(log, "a") as fh:
         fh.write(f"# {' '.join(cmd)}\n")
@@ -189,9 +192,30 @@ def _child(n, law, solver, steps, log):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False) -> list[dict]:
+def _carried(path, configs) -> dict:
+    """Rows of the configurations not run this time, from the CSV of an earlier run, by
+    (n, law, solver); each keeps its values and says where it came from."""
+    out: dict = {}
+    if not path.exists():
+        return out
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if not r.get("law") or (r["law"], r["solver"]) in configs:
+                continue
+            size = int(r["name"].rsplit("_n", 1)[1])
+            r = {k: v for k, v in r.items() if v != ""}
+            r["value"] = float(r["value"]) if r["unit"] != "" else r["value"]
+            r["note"] = (r.get("note", "") + "; carried from the earlier run").lstrip("; ")
+            out.setdefault((size, r["law"], r["solver"]), []).append(r)
+    return out
+
+
+def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, only=None,
+        long_max_move=0.01) -> list[dict]:  # fmt: skip
     """The benchmark (see the module docstring); ``summary_only``: run nothing, summarise the
-    finished runs and, from the step log, the unfinished ones."""
+    finished runs and, from the step log, the unfinished ones; ``only``: run these (law, solver)
+    configurations and carry the others' rows from the earlier CSV; ``long_max_move``: the
+    max_move of the long 100,000-particle AMG run."""
     if sizes is None:
         sizes = [500] if ctx.tiny else ([2_000, 10_000] if ctx.quick else [10_000, 30_000, 100_000])
     steps = steps or (3 if ctx.tiny else 6)
@@ -202,13 +226,23 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False) -
     partial = _from_log(log) if summary_only else {}
     rows: list[dict] = []
     results = {}
+    carried = _carried(ctx.file("csv"), only) if only else {}
     for n in sizes:
         # at 100,000 the AMG run first: its long run matters more than the PARDISO steps
         for law, solver in CONFIGS if n < 100_000 else CONFIGS[::-1]:
             k = steps
+            mm = 0.01
             if n >= 100_000:
                 k = long_steps if solver == "amg" else steps
-            if (n, law, solver, k) in done:
+                mm = long_max_move if solver == "amg" else 0.01
+            if only and (law, solver) not in only:
+                old = carried.get((n, law, solver), [])
+                rows += old
+                step = [r["value"] for r in old if r["name"].startswith("step_")]
+                if step:
+                    results[(n, law, solver)] = dict(n=int(old[0]["n"]), step=step[0])
+                continue
+            if (n, law, solver, k) in done and done[(n, law, solver, k)].get("max_move", 0.01) == mm:
                 r = done[(n, law, solver, k)]
             elif summary_only:
                 if (n, law, solver, k) not in partial:
@@ -216,7 +250,7 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False) -
                 r = partial[(n, law, solver, k)]
             else:
                 t = time.perf_counter()
-                r = _child(n, law, solver, k, log)
+                r = _child(n, law, solver, k, log, mm)
                 r["seconds"] = time.perf_counter() - t
                 r["requested_n"], r["requested_steps"] = n, k
                 with open(ctx.file("jsonl", "runs"), "a") as fh:
@@ -281,7 +315,8 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False) -
                         name=f"projected_steps_to_0.95_{law}_{solver}_n{n}",
                         value=left,
                         unit="steps",
-                        note=f"from the mean V_V^S gain over {r['steps']} steps",
+                        note=f"from the mean V_V^S gain over {r['steps']} steps at max_move "
+                        f"{r.get('max_move', 0.01):g}",
                         **common,
                     )
                 )
@@ -361,14 +396,23 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="steps per run")
     ap.add_argument("--long", type=int, default=None, help="steps of the 100,000 AMG run")
     ap.add_argument(
+        "--only",
+        default=None,
+        help="comma-separated law:solver configurations to run (e.g. neck:amg); the others' "
+        "rows are carried from the earlier lpr_neck.csv",
+    )
+    ap.add_argument(
+        "--long-max-move", type=float, default=0.01, help="max_move of the long 100,000 AMG run"
+    )
+    ap.add_argument(
         "--summary-only",
         action="store_true",
         help="run nothing: summarise finished runs and the step log of the others",
     )
     args = ap.parse_args(argv)
     if args.one:
-        n, law, solver, steps = args.one.split(",")
-        print(json.dumps(one(int(n), law, solver, int(steps))), flush=True)
+        n, law, solver, steps, mm = args.one.split(",")
+        print(json.dumps(one(int(n), law, solver, int(steps), float(mm))), flush=True)
         return 0
     headless()
     sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",")]
@@ -378,12 +422,14 @@ def main(argv=None) -> int:
         steps=args.steps,
         long_steps=args.long,
         summary_only=args.summary_only,
+        only=None if args.only is None else [tuple(c.split(":")) for c in args.only.split(",")],
+        long_max_move=args.long_max_move,
     )
     return 0
 
 
 def argparse_help() -> str:
-    return "internal: n,law,solver,steps of one run in this process (prints JSON)"
+    return "internal: n,law,solver,steps,max_move of one run in this process (prints JSON)"
 
 
 if __name__ == "__main__":

@@ -175,15 +175,39 @@ def big_lattice():
 
 
 def test_amg_equals_direct_within_the_stated_tolerance():
-    """The AMG-CG solve stops at residual 1e-8 and an estimated translation error of 1e-7 of
-    the largest speed; against the direct solve the translations agree to 1e-6 of it."""
+    """The AMG-CG solve stops at residual 1e-8 and an estimated translation error of 1e-5 of
+    the largest speed (lpr._VTOL); against the direct solve the translations agree to that."""
     c = big_lattice()
     d = L.lpr_velocities(c, contact_law="neck", solver="direct")
     a = L.lpr_velocities(c, contact_law="neck", solver="amg")
-    assert a.info.solver == "amg" and a.info.iterations > 2
+    assert L._VTOL == 1e-5
+    assert a.info.solver == "amg" and a.info.iterations >= 5
     scale = np.abs(d.velocities[:, :3]).max()
-    assert np.abs(a.velocities[:, :3] - d.velocities[:, :3]).max() < 1e-6 * scale
+    assert np.abs(a.velocities[:, :3] - d.velocities[:, :3]).max() < L._VTOL * scale
     assert a.info.residual <= 1e-8
+
+
+def test_amg_translation_tolerance_is_a_knob():
+    """With a loose residual tolerance the translation rule alone stops CG: a tighter vtol
+    takes more iterations and gives translations at least that close to the direct solve's
+    (within 2x: the change over five iterations can understate the error on a CG plateau)."""
+    c = big_lattice()
+    cont = vs.find_contacts(c.centers, c.radii)
+    sy = L._problem_for(
+        c, mu_n=MU_N, mu_t=MU_T, v0="size", rate=1.0, contact_weight="area", solver="amg",
+        tol=None, spin_drag=1e-8, contact_law="neck",
+    ).system(c.centers, c.radii, cont.i, cont.j)  # fmt: skip
+    free = sy.free
+    kw = dict(centers=c.centers[free], length=c.radii[free])
+    xd, _ = A.solve(sy.K, sy.b, solver="superlu", tol=1e-12)
+    T = lambda v: np.abs(v.reshape(-1, 6)[:, :3]).max()  # noqa: E731
+    its = []
+    for vtol in (1e-3, 1e-6):
+        xa, info = A.solve(sy.K, sy.b, solver="amg", tol=1e-2, vtol=vtol, **kw)
+        assert info.solver == "amg"
+        assert T(xa - xd) <= 2 * vtol * T(xd)
+        its.append(info.iterations)
+    assert its[1] > its[0]
 
 
 def test_contraction_start_is_exact_on_its_subspace_and_never_worse_than_zero():

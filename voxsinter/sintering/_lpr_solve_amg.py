@@ -19,11 +19,15 @@ of iterations. The pieces:
   hierarchy takes the current K as its finest operator (:func:`refresh_hierarchy`).
 * **Stopping rule on the translations.** CG stops when the relative residual is at most ``tol``
   *and* the estimated error of the translational velocities is at most ``vtol`` times the
-  largest speed: the error is estimated from the last update of the translations, dx_k, as
-  |dx_k|_inf rho / (1 - rho), rho the observed contraction of |dx| over the last three
-  iterations (0.9 until there are three). The residual alone is not enough: the residual of a
-  system whose smallest modes are stiff only through the rolling moments says little about the
-  translations.
+  largest speed: the error is estimated as the change of the translations over the last five
+  iterations, |x_k - x_(k-5)|_inf. The residual alone is not enough: the residual of a system
+  whose smallest modes are stiff only through the rolling moments says little about the
+  translations. Measured against PARDISO on neck systems of 9,590 and 98,351 particles (the
+  warm-started solve of a step near green), the true translation error stays below the
+  estimate wherever the estimate is at or above 1e-5 of the largest speed; below that, CG
+  passes through plateaus in which the change over five iterations can understate the error
+  by up to 2 times. (The earlier estimate, |dx_k| rho / (1 - rho) from the last update, missed
+  by 3-8 times on those plateaus.)
 * **Giving up early.** Every 10 iterations from the 20th, the pace of the last 10 (the
   contraction of the residual) predicts the iterations still needed; if they would take the
   solve past ``maxiter`` it stops at once. A solve that does not meet both rules within
@@ -35,6 +39,7 @@ of iterations. The pieces:
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 import scipy.sparse as sp
@@ -43,6 +48,9 @@ from voxsinter.core.errors import LPRSolveError
 
 __all__ = ["amg_hierarchy", "contraction_start", "neck_pcg", "refresh_hierarchy"]
 
+# the translation error is estimated from the change of the translations over this many
+# iterations (module docstring)
+_WINDOW = 5
 # pyamg's smoothed-aggregation default smoother on BSR matrices
 _SMOOTHER = ("block_gauss_seidel", {"sweep": "symmetric"})
 
@@ -177,7 +185,7 @@ def neck_pcg(
     z = np.asarray(Mv(r)).ravel()
     p = z.copy()
     rz = float(r @ z)
-    hist: list[float] = []
+    steps: deque[np.ndarray] = deque(maxlen=_WINDOW)  # the last updates of the translations
     rhist: list[float] = [float(np.linalg.norm(r)) / bnorm]
     slow = None
     its = 0
@@ -194,7 +202,7 @@ def neck_pcg(
             res = float(np.linalg.norm(r)) / bnorm
             if not np.isfinite(res):
                 break
-            hist.append(float(np.max(np.abs(dx.reshape(-1, 6)[:, :3]))))
+            steps.append(dx.reshape(-1, 6)[:, :3].copy())
             rhist.append(res)
             if its >= 20 and its % 10 == 0 and res > tol:
                 # the pace of the last 10 iterations: give up at once if it cannot reach tol
@@ -203,11 +211,8 @@ def neck_pcg(
                 if its + need > maxiter:
                     slow = need
                     break
-            if res <= tol:
-                rho = 0.9
-                if len(hist) >= 4 and hist[-4] > 0:
-                    rho = min((hist[-1] / hist[-4]) ** (1.0 / 3.0), 0.99)
-                est = hist[-1] * rho / (1.0 - rho)
+            if res <= tol and len(steps) == _WINDOW:
+                est = float(np.max(np.abs(sum(steps))))
                 speed = float(np.max(np.abs(x.reshape(-1, 6)[:, :3])))
                 if est <= vtol * speed:
                     true = float(np.linalg.norm(b - K @ x)) / bnorm
@@ -217,6 +222,7 @@ def neck_pcg(
                     z = np.asarray(Mv(r)).ravel()
                     p = z.copy()
                     rz = float(r @ z)
+                    steps.clear()
                     continue
             z = np.asarray(Mv(r)).ravel()
             rz_new = float(r @ z)

@@ -110,9 +110,10 @@ __all__ = [
 # for the neck law AMG-CG from this many free particles (benchmarks/bench_lpr_neck.py)
 _NECK_AMG_MIN = 20_000
 # the AMG-CG solve of the neck law: translation tolerance (relative to the largest speed) and
-# the residual tolerance when none is given (at 10,000 particles the translations then agree
-# with PARDISO's to ~2e-7 of the largest speed, benchmarks/bench_lpr_neck.py)
-_VTOL = 1e-7
+# the residual tolerance when none is given. 1e-5 of the largest speed moves a particle by at
+# most 1e-5 max_move R per step more than the direct solve would; measured against PARDISO
+# (docs/model.md §6): 3.4e-6 at 9,590 particles in 9 iterations, where 1e-7 took 31
+_VTOL = 1e-5
 _ITER_TOL = 1e-8
 _SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
 _CONTACT_LAWS = ("point", "neck")
