@@ -111,6 +111,7 @@ def one(n: int, law: str, solver: str, steps: int, max_move: float = 0.01) -> di
         ),
         solve=med("solve"),
         wall=med("wall"),
+        mean_wall=float(np.mean([r["wall"] for r in after])) if after else float("nan"),
         iterations=med("iterations"),
         first_solve=rows[0]["solve"] if rows else float("nan"),
         vv0=run.states[0].vv,
@@ -322,8 +323,18 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
                 )
                 rows.append(
                     dict(
+                        name=f"mean_wall_{law}_{solver}_n{n}",
+                        value=r.get("mean_wall", r["wall"]),
+                        unit="s",
+                        note=f"mean whole step over the steps after the first, hierarchy "
+                        f"rebuilds ({r.get('rebuilds', 'n/a')}) included",
+                        **common,
+                    )
+                )
+                rows.append(
+                    dict(
                         name=f"projected_hours_to_0.95_{law}_{solver}_n{n}",
-                        value=left * r["wall"] / 3600,
+                        value=left * r.get("mean_wall", r["wall"]) / 3600,
                         unit="h",
                         **common,
                     )

@@ -51,8 +51,13 @@ __all__ = ["amg_hierarchy", "contraction_start", "neck_pcg", "refresh_hierarchy"
 # the translation error is estimated from the change of the translations over this many
 # iterations (module docstring)
 _WINDOW = 5
-# pyamg's smoothed-aggregation default smoother on BSR matrices
-_SMOOTHER = ("block_gauss_seidel", {"sweep": "symmetric"})
+# One forward block Gauss-Seidel sweep before the coarse correction and one backward after it:
+# the V-cycle stays symmetric (the post-smoother is the adjoint of the pre-smoother), so CG may
+# use it, at half the sweeps of pyamg's default symmetric sweeps on both sides. Measured at
+# 98,351 particles on the warm-started system of a step near green: 0.71 s against 1.00 s per
+# V-cycle, 13 iterations against 12 to the translation tolerance 1e-5.
+_PRE = ("block_gauss_seidel", {"sweep": "forward"})
+_POST = ("block_gauss_seidel", {"sweep": "backward"})
 
 
 def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
@@ -74,6 +79,8 @@ def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
             max_coarse=600,
             strength=("symmetric", {"theta": 0.0}),
             smooth=("jacobi", {"omega": 4.0 / 3.0}),
+            presmoother=_PRE,
+            postsmoother=_POST,
         )
     finally:
         np.random.set_state(state)  # noqa: NPY002
@@ -125,7 +132,7 @@ def refresh_hierarchy(ml, K: sp.bsr_matrix) -> None:
     from pyamg.relaxation.smoothing import change_smoothers
 
     ml.levels[0].A = K
-    change_smoothers(ml, _SMOOTHER, _SMOOTHER)
+    change_smoothers(ml, _PRE, _POST)
 
 
 def neck_pcg(
