@@ -121,8 +121,11 @@ def run(ctx: Run, work: str | None = None, seed: int = 1) -> list[dict]:
     # resumed run (whose states start at its checkpoint) still has them all
     picked_file = {g: work / f"lpr_neck_rve_{tag}_vv{g:.2f}.npz" for g in targets}
     for st in run:
+        # only the state that crosses a target is kept: the one before it (in the history,
+        # which a resumed run restores) lies below it
+        before = [h["vv"] for h in run.history if h["step"] == st.step - 1]
         for g in targets:
-            if st.vv >= g and not picked_file[g].exists():
+            if before and before[0] < g <= st.vv and not picked_file[g].exists():
                 _save_compact(picked_file[g], st.compact)
     picked = [_load_compact(picked_file[g]) for g in targets if picked_file[g].exists()]
     lpr_path = np.array([(h["vv"], h["sss"]) for h in run.history], dtype=float)
