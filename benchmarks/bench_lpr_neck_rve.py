@@ -26,6 +26,10 @@ does not last: realization 1 stopped by the boundary rule (the outer surface wit
 radius of the RVE) at V_V^S 0.932, step 551 (2026-12-20). Reaching 0.95 with 14,301 spheres in the
 RVE needs a box of about 1.6 (some 58,000 spheres).
 
+``--summary`` runs nothing: it sets every realization's Sbar_SS(LPR neck) - Sbar_SS(isotropic)
+beside the 5,000-sphere agglomerated departure of docs/model.md §11 item 6 (lpr_paths_curves.csv)
+and its 95% prediction interval for one new realization (lpr_neck_rve_summary.csv and .png).
+
 Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
 lpr_neck_rve_seedS.csv, lpr_neck_rve_seedS_paths.csv (both paths), lpr_neck_rve_seedS_paths.png
 and lpr_neck_rve_seedS_maps.png.
@@ -194,12 +198,80 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
     plt.close(fig)
 
 
+def summary(ctx: Run) -> list[dict]:
+    """Every realization's Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere
+    agglomerated departure of docs/model.md §11 item 6 (bench_lpr_paths: paired over 6 seeds,
+    point law), with the 95% prediction interval of one new realization drawn from those seeds,
+    mean +- t(0.975, 5) s sqrt(1 + 1/6)."""
+    import csv
+
+    from scipy import stats
+
+    ref: dict[str, dict[float, float]] = {"mean": {}, "std": {}}
+    with open(ctx.out / "lpr_paths_curves.csv", newline="") as fh:
+        for r in csv.DictReader(fh):
+            for key in ref:
+                if r["path"] == f"paired LPR - iso {'mean' if key == 'mean' else 'seed std'}, " \
+                        "agglomerated":  # fmt: skip
+                    ref[key][round(float(r["vv"]), 2)] = float(r["sss"])
+    half = stats.t.ppf(0.975, 5) * np.sqrt(1 + 1 / 6)
+    rows, seeds = [], {}
+    for f in sorted(ctx.out.glob("lpr_neck_rve_seed*_paths.csv")):
+        tag = f.name.split("_")[3]
+        paths: dict[str, list] = {}
+        with open(f, newline="") as fh:
+            for r in csv.DictReader(fh):
+                paths.setdefault(r["path"], []).append((float(r["vv"]), float(r["sss"])))
+        lpr, iso = (np.array(paths[k]) for k in ("LPR neck", "isotropic"))
+        mono = np.maximum.accumulate(lpr[:, 0])
+        seeds[tag] = {}
+        for g in sorted(ref["mean"]):
+            if g > mono[-1] + 1e-9:
+                continue
+            d = float(np.interp(g, mono, lpr[:, 1]) - np.interp(g, iso[:, 0], iso[:, 1]))
+            m, sd = ref["mean"][g], ref["std"][g]
+            seeds[tag][g] = d
+            rows.append(dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="",
+                             ref_mean=m, ref_std=sd, z=(d - m) / sd,
+                             inside_95=bool(abs(d - m) <= half * sd)))  # fmt: skip
+    ctx.write_csv(rows, "summary")
+    print_rows(rows)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    g = np.array(sorted(ref["mean"]))
+    m = np.array([ref["mean"][v] for v in g])
+    sd = np.array([ref["std"][v] for v in g])
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    ax.fill_between(g, m - half * sd, m + half * sd, color="0.85",
+                    label="one new 5,000-sphere realization, 95%")  # fmt: skip
+    ax.plot(g, m, "k-", label="5,000 spheres, mean of 6 (point law)")
+    for tag, d in seeds.items():
+        ax.plot(list(d), list(d.values()), "o-", label=f"14,301 in the RVE, neck law, {tag}")
+    ax.axhline(0.0, color="0.5", lw=0.7)
+    ax.set_xlabel("V_V^S")
+    ax.set_ylabel("Sbar_SS(LPR) - Sbar_SS(isotropic), same compact")
+    ax.set_title("agglomerated compacts: the LPR departure")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(ctx.file("png", "summary"), dpi=110)
+    plt.close(fig)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--work", default=None, help="folder of the run's checkpoint")
     ap.add_argument("--seed", type=int, default=1, help="realization (packing rng; voids 100 + it)")
+    ap.add_argument("--summary", action="store_true",
+                    help="run nothing: every realization's departure beside the 5,000-sphere one")  # fmt: skip
     args = ap.parse_args(argv)
     headless()
+    if args.summary:
+        summary(context(args, __file__))
+        return 0
     run(context(args, __file__), work=args.work, seed=args.seed)
     return 0
 
