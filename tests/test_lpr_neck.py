@@ -243,6 +243,26 @@ def test_cold_amg_step_starts_closer_than_zero(monkeypatch):
     assert energy(x0 - xs) < 0.1 * energy(xs)
 
 
+def test_embedded_system_has_the_free_solution_and_zero_for_held_particles():
+    """The AMG solve runs over all particles with identity rows for the held ones: its solution
+    is the free system's (a direct solve of each), and held particles do not move."""
+    import scipy.sparse.linalg as spla
+
+    c = big_lattice()
+    cont = vs.find_contacts(c.centers, c.radii)
+    sy = L._problem_for(
+        c, mu_n=MU_N, mu_t=MU_T, v0="size", rate=1.0, contact_weight="area", solver="amg",
+        tol=None, spin_drag=1e-8, contact_law="neck",
+    ).system(c.centers, c.radii, cont.i, cont.j)  # fmt: skip
+    assert (~sy.free).sum() >= 1  # at least the anchor is held
+    Kn, bn = A.embed_held(sy.K, sy.b, sy.free)
+    xf = spla.spsolve(sy.K.tocsc(), sy.b)
+    xn = spla.spsolve(Kn.tocsc(), bn).reshape(-1, 6)
+    scale = np.abs(xf).max()
+    np.testing.assert_allclose(xn[sy.free].ravel(), xf, rtol=0, atol=1e-10 * scale)
+    assert np.abs(xn[~sy.free]).max() == 0.0
+
+
 def test_failed_amg_solve_falls_back_to_direct_with_a_warning(monkeypatch):
     c = big_lattice()
 

@@ -58,6 +58,7 @@ __all__ = [
     "SolverCache",
     "assemble",
     "contact_forces",
+    "embed_held",
     "rigid_modes",
     "solve",
 ]
@@ -335,6 +336,41 @@ def rigid_modes(centers: np.ndarray, length: np.ndarray | None = None) -> np.nda
     return B.reshape(6 * f, 6)
 
 
+def embed_held(K: sp.bsr_matrix, b: np.ndarray, free: np.ndarray) -> tuple[sp.bsr_matrix, np.ndarray]:
+    """The free system K x = b inside one over all n particles: (K_n, b_n).
+
+    Held particles get an identity block, scaled to the median diagonal entry of K, and a zero
+    right-hand side, so their velocities are zero and the free ones solve K x = b exactly. The
+    number of unknowns then stays 6 n while particles join or leave the contact network, and an
+    AMG hierarchy can be kept across such changes (at 100,000 particles some particle does so in
+    most steps near green, and each change had forced a new hierarchy).
+
+    Examples
+    --------
+    >>> import numpy as np, scipy.sparse as sp
+    >>> K = sp.bsr_matrix(2.0 * np.eye(6), blocksize=(6, 6))
+    >>> Kn, bn = embed_held(K, np.ones(6), np.array([False, True]))
+    >>> Kn.shape, bool(np.allclose(sp.linalg.spsolve(Kn.tocsc(), bn)[6:], 0.5))
+    ((12, 12), True)
+    """
+    free = np.asarray(free, dtype=bool)
+    n = len(free)
+    idx = np.flatnonzero(free)
+    held = np.flatnonzero(~free)
+    Kb = K if isinstance(K, sp.bsr_matrix) and K.blocksize == (6, 6) else K.tobsr((6, 6))
+    diag = K.diagonal()
+    scale = float(np.median(diag)) if diag.size else 1.0
+    rows = np.r_[np.repeat(idx, np.diff(Kb.indptr)), held]
+    cols = np.r_[idx[Kb.indices], held]
+    data = np.concatenate([Kb.data, np.broadcast_to(scale * np.eye(6), (len(held), 6, 6))])
+    order = np.lexsort((cols, rows))
+    indptr = np.searchsorted(rows[order], np.arange(n + 1))
+    Kn = sp.bsr_matrix((data[order], cols[order], indptr), shape=(6 * n, 6 * n))
+    bn = np.zeros(6 * n)
+    bn.reshape(n, 6)[idx] = b.reshape(-1, 6)
+    return Kn, bn
+
+
 def block_jacobi(K: sp.bsr_matrix) -> sp.bsr_matrix:
     """Block-diagonal inverse of the 6 x 6 diagonal blocks of K (BSR)."""
     nb = K.shape[0] // 6
@@ -424,18 +460,19 @@ class Factor:
 class SolverCache:
     """What one solve leaves for the next: the AMG hierarchy, kept between time steps.
 
-    It is reused as the preconditioner while the unknowns and the listed contacts stay the same
-    (``key``) and the iterations stay below twice those of its first solve plus 5
-    (:mod:`voxsinter.sintering._lpr_solve_amg`). ``source`` is what the caller needs to build
-    the same hierarchy again (the LPR run keeps the centres and radii it was built from, so that
-    a resumed run continues bit for bit). (A factor of an earlier step's K is no such help for
+    It is reused as the preconditioner while the unknowns stay the same (``key``; the LPR run
+    solves over all particles, :func:`embed_held`), no solve takes more than twice the
+    iterations of its first plus 5, and the excess iterations summed since the build stay
+    within twice those of the first solve (``excess``). ``source`` is what the caller needs to
+    build the same hierarchy again (the LPR run keeps the centres, radii and listed pairs it was
+    built from, so that a resumed run continues bit for bit). (A factor of an earlier step's K is no such help for
     the point-contact law: along its near-mechanisms, whose stiffness is close to the tiny
     rotational drag, the change of K between steps dominates, and CG preconditioned by the old
     factor needed 20-40 iterations to gain 3 decades at 10,000 particles, more than a new
     factor.)
     """
 
-    __slots__ = ("built", "iters0", "key", "ml", "source")
+    __slots__ = ("built", "excess", "iters0", "key", "ml", "source")
 
     def __init__(self) -> None:
         self.clear()
@@ -444,7 +481,8 @@ class SolverCache:
         self.ml: Any = None
         self.key: tuple[Any, ...] | None = None
         self.iters0: int | None = None
-        self.source: tuple[np.ndarray, np.ndarray] | None = None
+        self.excess = 0
+        self.source: tuple[np.ndarray, ...] | None = None
         self.built = False
 
 
@@ -658,7 +696,13 @@ def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
             continue
         if cache.iters0 is None:
             cache.iters0 = max(its, 1)
-        elif its > 2 * cache.iters0 + 5:
-            cache.ml = None  # stale hierarchy: rebuild on the next solve
+        else:
+            # a kept hierarchy costs iterations as the contacts change; a new one costs a
+            # set-up, about 2 first solves' worth of iterations (1.3 s against 11 x 0.11 s at
+            # 9,590 particles, 17 s against 13 x 0.7 s at 98,351): rebuild once the excess
+            # iterations since the build reach that, or one solve takes more than twice plus 5
+            cache.excess += max(0, its - cache.iters0)
+            if its > 2 * cache.iters0 + 5 or cache.excess > 2 * cache.iters0:
+                cache.ml = None  # stale hierarchy: rebuild on the next solve
         return x1, its, setup
     raise AssertionError("unreachable")  # pragma: no cover

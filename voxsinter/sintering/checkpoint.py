@@ -115,6 +115,7 @@ def save_run(run, path: str | os.PathLike) -> Path:
             "rebuilt": cur.rebuilt,
         },
         "amg_iters0": None if source is None else cache.iters0,
+        "amg_excess": None if source is None else cache.excess,
         "compact_info": comp.info,
         "history": run.history,
     }
@@ -132,6 +133,8 @@ def save_run(run, path: str | os.PathLike) -> Path:
         "ref_radii": empty if run._ref is None else run._ref[1],
         "amg_centers": empty if source is None else source[0],
         "amg_radii": empty if source is None else source[1],
+        "amg_pairs_i": empty if source is None else source[2],
+        "amg_pairs_j": empty if source is None else source[3],
     }
     ckpt.save_checkpoint(
         path,
@@ -209,6 +212,8 @@ def load_run(cls, path, green, problem, settings, rng, every, *, state_cls):
     # the AMG hierarchy of the neck law's iterative solve, rebuilt from where it was built
     same_solver = meta["problem"].get("solver") == problem.solver
     if "has_amg" in arr and arr["has_amg"] and run._pairs is not None and same_solver:
-        problem.build_hierarchy(arr["amg_centers"], arr["amg_radii"], *run._pairs, run._cache)
+        pairs = (arr["amg_pairs_i"], arr["amg_pairs_j"]) if "amg_pairs_i" in arr else run._pairs
+        problem.build_hierarchy(arr["amg_centers"], arr["amg_radii"], *pairs, run._cache)
         run._cache.iters0 = meta.get("amg_iters0")
+        run._cache.excess = meta.get("amg_excess") or 0
     return run

@@ -86,6 +86,7 @@ from voxsinter.sintering._lpr_assembly import (
     assemble,
     contact_forces,
     direct_backend,
+    embed_held,
     neck_coefficients,
     relative_velocity,
     rigid_modes,
@@ -413,18 +414,20 @@ class _Problem:
         return (hash(sy.free.tobytes()), sy.pairs_key)
 
     def build_hierarchy(self, centers, radii, i, j, cache: SolverCache) -> None:
-        """Build the AMG hierarchy of the system at (centers, radii) into ``cache`` exactly as a
-        solve would (a resumed run rebuilds the one its checkpoint was written with)."""
+        """Build the AMG hierarchy of the system at (centers, radii), with listed pairs (i, j),
+        into ``cache`` exactly as a solve would (a resumed run rebuilds the one its checkpoint
+        was written with)."""
         sy = self.system(centers, radii, i, j)
-        free = sy.free
+        Kn, _ = embed_held(sy.K, sy.b, sy.free)
         cache.clear()
-        cache.ml = amg_hierarchy(sy.K, rigid_modes(centers[free], radii[free]))
-        cache.key = (sy.K.shape[0], self.key(sy))
-        cache.source = (centers.copy(), radii.copy())
+        cache.ml = amg_hierarchy(Kn, rigid_modes(centers, radii))
+        cache.key = (Kn.shape[0], (len(radii),))
+        cache.source = (centers.copy(), radii.copy(), np.array(i), np.array(j))
 
     def velocities(self, centers, radii, i, j, *, x0=None, cache=None) -> LPRVelocities:
         t0 = time.perf_counter()
         n = len(radii)
+        i0, j0 = i, j  # the listed pairs (a kept AMG hierarchy is rebuilt from them on resume)
         sy = self.system(centers, radii, i, j)
         i, j, normal, d_ij, d_ji, w, v0 = sy.i, sy.j, sy.normal, sy.d_ij, sy.d_ji, sy.w, sy.v0
         neck, held, fixed, free, cdrag, K, b = (
@@ -440,17 +443,25 @@ class _Problem:
         solver = self.solver
         if solver == "auto":
             solver = _auto_solver(self.contact_law, nf)
-        xg = None
+        xs = None
         if x0 is not None and nf:
             xs = np.array(x0, dtype=np.float64)
             xs[:, 3:] *= radii[:, None]
-            xg = xs[free].reshape(-1)
         t1 = time.perf_counter()
-        kw = dict(x0=xg, centers=centers[free], length=radii[free])
-        key = self.key(sy)
+        kw = dict(x0=None if xs is None else xs[free].reshape(-1), centers=centers[free],
+                  length=radii[free])  # fmt: skip
         tol = self.tol if (self.tol_given or solver != "amg") else _ITER_TOL
         try:
-            x, info = solve(K, b, solver=solver, tol=tol, cache=cache, key=key, vtol=_VTOL, **kw)
+            if solver == "amg" and nf:
+                # over all particles (held ones fixed by identity rows): the unknowns keep
+                # their number as particles join or leave the network, and so the hierarchy
+                Kn, bn = embed_held(K, b, free)
+                xn, info = solve(Kn, bn, solver="amg", tol=tol, cache=cache, key=(n,),
+                                 vtol=_VTOL, x0=None if xs is None else xs.reshape(-1),
+                                 centers=centers, length=radii)  # fmt: skip
+                x = xn.reshape(n, 6)[free].reshape(-1)
+            else:
+                x, info = solve(K, b, solver=solver, tol=tol, cache=cache, key=self.key(sy), **kw)
         except LPRSolveError as exc:
             if solver != "amg" or self.contact_law != "neck":
                 raise
@@ -461,7 +472,7 @@ class _Problem:
             )
             x, info = solve(K, b, solver="direct", tol=self.tol, **kw)
         if cache is not None and cache.built:
-            cache.source = (centers.copy(), radii.copy())
+            cache.source = (centers.copy(), radii.copy(), np.array(i0), np.array(j0))
         u = np.zeros((n, 6))
         u[free] = x.reshape(nf, 6)
         u[:, 3:] /= radii[:, None]
