@@ -538,6 +538,7 @@ def solve(
     key: object = None,
     max_outer: int = 200,
     vtol: float = 1e-8,
+    moving: np.ndarray | None = None,
 ) -> tuple[np.ndarray, SolveInfo]:
     """Solve the SPD system K x = b to a relative residual ``tol``.
 
@@ -571,6 +572,9 @@ def solve(
     vtol : float
         "amg": the estimated error of the translational velocities must also be at most
         ``vtol`` times the largest speed (:mod:`voxsinter.sintering._lpr_solve_amg`).
+    moving : (N / 6,) bool ndarray, optional
+        "amg" without ``x0``: the particles the contraction start moves (default all; the LPR
+        run's held particles, fixed by identity rows, do not).
 
     Returns
     -------
@@ -617,9 +621,9 @@ def solve(
                     x = x + y
             elif backend == "amg":
                 if cold and centers is not None:
-                    x = contraction_start(Kc, b, np.asarray(centers, dtype=np.float64))
+                    x = contraction_start(Kc, b, np.asarray(centers, dtype=np.float64), moving)
                 x, its, setup = _solve_amg(
-                    K, Kc, b, x, centers, length, cache, key, tol, vtol, min(maxiter, 200)
+                    K, Kc, b, x, centers, length, cache, key, tol, vtol, min(maxiter, 200), cold
                 )
             else:
                 raise ValueError(
@@ -668,9 +672,10 @@ def _solve_direct(K, b, backend, tol, bnorm):
     return x, its, setup, backend
 
 
-def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
+def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter, cold=False):
     """AMG-CG with hierarchy reuse: (x, iterations, setup seconds); a failure with a reused
-    hierarchy is retried once with a new one before it raises."""
+    hierarchy is retried once with a new one before it raises. A cold solve (no warm start)
+    does not set the iterations the reuse rules compare with: the next, warm one does."""
     cache = SolverCache() if cache is None else cache
     setup = 0.0
     for attempt in range(2):
@@ -694,7 +699,9 @@ def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter):
             if not reused or attempt:
                 raise
             continue
-        if cache.iters0 is None:
+        if cold:
+            pass
+        elif cache.iters0 is None:
             cache.iters0 = max(its, 1)
         else:
             # a kept hierarchy costs iterations as the contacts change; a new one costs a

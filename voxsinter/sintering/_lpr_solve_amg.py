@@ -86,13 +86,16 @@ def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
         np.random.set_state(state)  # noqa: NPY002
 
 
-def contraction_start(K: sp.spmatrix, b: np.ndarray, centers: np.ndarray) -> np.ndarray:
+def contraction_start(
+    K: sp.spmatrix, b: np.ndarray, centers: np.ndarray, moving: np.ndarray | None = None
+) -> np.ndarray:
     """The Galerkin start on a uniform contraction and the three translations.
 
-    The subspace U holds, per particle, v_k = x_k - x_c (x_c the centroid) and the three unit
-    translations, no spin; the start is U c with (U^T K U) c = U^T b, the point of the subspace
-    closest to the solution in the energy norm, so never farther from it than zero is. A
-    subspace that K does not resolve (a singular 4 x 4 system) gives the zero start.
+    The subspace U holds, per particle, v_k = x_k - x_c (x_c the centroid of the moving
+    particles) and the three unit translations, no spin, and nothing on particles that are not
+    ``moving`` (default: all move); the start is U c with (U^T K U) c = U^T b, the point of the
+    subspace closest to the solution in the energy norm, so never farther from it than zero is.
+    A subspace that K does not resolve (a singular 4 x 4 system) gives the zero start.
 
     Examples
     --------
@@ -105,10 +108,12 @@ def contraction_start(K: sp.spmatrix, b: np.ndarray, centers: np.ndarray) -> np.
     True
     """
     f = len(centers)
+    on = np.ones(f, dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
     U = np.zeros((f, 6, 4))
-    U[:, :3, 0] = centers - centers.mean(axis=0)
+    if on.any():
+        U[on, :3, 0] = centers[on] - centers[on].mean(axis=0)
     for a in range(3):
-        U[:, a, 1 + a] = 1.0
+        U[on, a, 1 + a] = 1.0
     U = U.reshape(6 * f, 4)
     KU = np.column_stack([K @ U[:, k] for k in range(4)])
     G = U.T @ KU

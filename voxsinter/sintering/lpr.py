@@ -458,7 +458,7 @@ class _Problem:
                 Kn, bn = embed_held(K, b, free)
                 xn, info = solve(Kn, bn, solver="amg", tol=tol, cache=cache, key=(n,),
                                  vtol=_VTOL, x0=None if xs is None else xs.reshape(-1),
-                                 centers=centers, length=radii)  # fmt: skip
+                                 centers=centers, length=radii, moving=free)  # fmt: skip
                 x = xn.reshape(n, 6)[free].reshape(-1)
             else:
                 x, info = solve(K, b, solver=solver, tol=tol, cache=cache, key=self.key(sy), **kw)
