@@ -1,7 +1,7 @@
 """An agglomerated compact with 14,301 spheres in the RVE sintered by the finite-neck LPR law.
 
     python -m benchmarks.bench_lpr_neck_rve [--quick | --tiny] [--out DIR] [--work DIR]
-                                            [--seed S]
+                                            [--seed S] [--until VV] [--summary]
 
 The reference asked for about 10,000 spheres in the RVE for agglomerated compacts; with the room
 LPR needs around the RVE that is tens of thousands of particles, hours per realization with the
@@ -87,11 +87,14 @@ def _load_compact(path: Path):
         return vs.Compact(d["centers"], d["radii"], box=d["box"], rve=d["rve"])
 
 
-def run(ctx: Run, work: str | None = None, seed: int = 1) -> list[dict]:
-    """The benchmark (module docstring) for one realization, ``seed``."""
+def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = None) -> list[dict]:
+    """The benchmark (module docstring) for one realization, ``seed``; ``until``: stop the LPR
+    run at this V_V^S instead (a resumed run already past it stops at once)."""
     import voxsinter as vs
 
     z = _sizes(ctx)
+    if until is not None:
+        z["until"] = until
     work = Path(work or "lpr-neck-rve")
     work.mkdir(parents=True, exist_ok=True)
     tag = f"seed{seed}"
@@ -141,8 +144,8 @@ def run(ctx: Run, work: str | None = None, seed: int = 1) -> list[dict]:
              unit="s"),  # fmt: skip
     ]
     green_vv = float(lpr_path[0, 0])  # the history starts at the green state, resumed or not
-    iso = vs.densification_curve(green, vv=np.linspace(green_vv, z["until"], 25)[1:],
-                                 method="exact")  # fmt: skip
+    top = max(z["until"], run.last.vv)  # a resumed run may be past ``until``
+    iso = vs.densification_curve(green, vv=np.linspace(green_vv, top, 25)[1:], method="exact")
     iso_path = np.r_[[lpr_path[0]], np.c_[iso.column("spheres_vv"), iso.column("spheres_sss")]]
     mono = np.maximum.accumulate(lpr_path[:, 0])
     for g in np.round(np.arange(0.65, run.last.vv + 1e-9, 0.05), 2):
@@ -265,6 +268,7 @@ def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--work", default=None, help="folder of the run's checkpoint")
     ap.add_argument("--seed", type=int, default=1, help="realization (packing rng; voids 100 + it)")
+    ap.add_argument("--until", type=float, default=None, help="stop the LPR run at this V_V^S")
     ap.add_argument("--summary", action="store_true",
                     help="run nothing: every realization's departure beside the 5,000-sphere one")  # fmt: skip
     args = ap.parse_args(argv)
@@ -272,7 +276,7 @@ def main(argv=None) -> int:
     if args.summary:
         summary(context(args, __file__))
         return 0
-    run(context(args, __file__), work=args.work, seed=args.seed)
+    run(context(args, __file__), work=args.work, seed=args.seed, until=args.until)
     return 0
 
 

@@ -108,8 +108,10 @@ __all__ = [
 ]
 
 # "auto" solver: always direct for the point-contact law (its iterative solves do not converge);
-# for the neck law AMG-CG from this many free particles (benchmarks/bench_lpr_neck.py)
-_NECK_AMG_MIN = 20_000
+# for the neck law AMG-CG from this many free particles (benchmarks/bench_lpr_neck.py, one thread
+# each: AMG-CG 0.55 / 1.12 / 1.44 s a step against PARDISO 0.42 / 1.29 / 3.82 s at 1,876 / 4,759
+# / 9,590 particles; PARDISO's factorisation uses both cores of a quiet machine, AMG-CG one)
+_NECK_AMG_MIN = 10_000
 # the AMG-CG solve of the neck law: translation tolerance (relative to the largest speed) and
 # the residual tolerance when none is given. 1e-5 of the largest speed moves a particle by at
 # most 1e-5 max_move R per step more than the direct solve would; measured against PARDISO
@@ -588,12 +590,13 @@ def lpr_velocities(
         "direct": the fastest direct solver installed, MKL PARDISO (optional package pypardiso,
         ``pip install 'voxsinter[fast]'``) or else scipy's SuperLU; "pardiso" / "superlu" to
         choose. "cg": block-Jacobi CG; "amg": CG preconditioned by smoothed-aggregation AMG.
-        "auto": direct for ``contact_law="point"``; for "neck" direct below 5,000 free
-        particles and AMG above. "cg" and "amg" are refused for the point-contact law
+        "auto": direct for ``contact_law="point"``; for "neck" direct below 10,000 free
+        particles and AMG from there. "cg" and "amg" are refused for the point-contact law
         (ValueError saying why: its near-mechanisms leave K nearly singular). The neck law's
-        "amg" solve stops when the residual meets ``tol`` and the estimated error of the
-        translations is below 1e-8 of the largest speed; if it does not get there within 400
-        iterations (after one rebuild of the hierarchy) the step is solved directly, with an
+        "amg" solve stops when the residual meets ``tol`` (1e-8 unless given) and the estimated
+        error of the translations (their change over the last five iterations) is at most 1e-5
+        of the largest speed; if it does not get there within 200 iterations (after one rebuild
+        of the hierarchy) the step is solved directly, with an
         :class:`~voxsinter.LPRSolverWarning`.
     tol : float, optional
         Required relative residual ||K u - b|| / ||b||. Default 1e-10, loosened to
