@@ -174,6 +174,16 @@ def big_lattice():
     return lattice(k=10, h=0.09, radius=0.62)
 
 
+def neck_system(c):
+    """The assembled neck-law system of compact ``c`` at its green contacts."""
+    cont = vs.find_contacts(c.centers, c.radii)
+    problem = L._problem_for(
+        c, mu_n=MU_N, mu_t=MU_T, v0="size", rate=1.0, contact_weight="area", solver="amg",
+        tol=None, spin_drag=1e-8, contact_law="neck",
+    )  # fmt: skip
+    return problem.system(c.centers, c.radii, cont.i, cont.j)
+
+
 def test_amg_equals_direct_within_the_stated_tolerance():
     """The AMG-CG solve stops at residual 1e-8 and an estimated translation error of 1e-5 of
     the largest speed (lpr._VTOL); against the direct solve the translations agree to that."""
@@ -192,11 +202,7 @@ def test_amg_translation_tolerance_is_a_knob():
     takes more iterations and gives translations at least that close to the direct solve's
     (within 2x: the change over five iterations can understate the error on a CG plateau)."""
     c = big_lattice()
-    cont = vs.find_contacts(c.centers, c.radii)
-    sy = L._problem_for(
-        c, mu_n=MU_N, mu_t=MU_T, v0="size", rate=1.0, contact_weight="area", solver="amg",
-        tol=None, spin_drag=1e-8, contact_law="neck",
-    ).system(c.centers, c.radii, cont.i, cont.j)  # fmt: skip
+    sy = neck_system(c)
     free = sy.free
     kw = dict(centers=c.centers[free], length=c.radii[free])
     xd, _ = A.solve(sy.K, sy.b, solver="superlu", tol=1e-12)
@@ -249,11 +255,7 @@ def test_embedded_system_has_the_free_solution_and_zero_for_held_particles():
     import scipy.sparse.linalg as spla
 
     c = big_lattice()
-    cont = vs.find_contacts(c.centers, c.radii)
-    sy = L._problem_for(
-        c, mu_n=MU_N, mu_t=MU_T, v0="size", rate=1.0, contact_weight="area", solver="amg",
-        tol=None, spin_drag=1e-8, contact_law="neck",
-    ).system(c.centers, c.radii, cont.i, cont.j)  # fmt: skip
+    sy = neck_system(c)
     assert (~sy.free).sum() >= 1  # at least the anchor is held
     Kn, bn = A.embed_held(sy.K, sy.b, sy.free)
     xf = spla.spsolve(sy.K.tocsc(), sy.b)
