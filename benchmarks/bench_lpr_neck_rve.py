@@ -26,9 +26,10 @@ does not last: realization 1 stopped by the boundary rule (the outer surface wit
 radius of the RVE) at V_V^S 0.932, step 551 (2026-12-20). Reaching 0.95 with 14,301 spheres in the
 RVE needs a box of about 1.6 (some 58,000 spheres).
 
-``--summary`` runs nothing: it sets every realization's Sbar_SS(LPR neck) - Sbar_SS(isotropic)
-beside the 5,000-sphere agglomerated departure of docs/model.md §11 item 6 (lpr_paths_curves.csv)
-and its 95% prediction interval for one new realization (lpr_neck_rve_summary.csv and .png).
+Every call ends with the summary (``--summary`` alone runs nothing else): every realization's
+Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere agglomerated departure of
+docs/model.md §11 item 6 (lpr_paths_curves.csv of the same folder, when there) and its 95%
+prediction interval for one new realization (lpr_neck_rve.csv and lpr_neck_rve.png).
 
 Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
 lpr_neck_rve_seedS.csv, lpr_neck_rve_seedS_paths.csv (both paths), lpr_neck_rve_seedS_paths.png
@@ -166,6 +167,7 @@ def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = 
     ctx.write_csv(rows, tag)
     print_rows(rows)
     _figures(ctx, tag, lpr_path, iso_path, maps, vvs)
+    summary(ctx)
     return rows
 
 
@@ -203,7 +205,7 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
 
 def summary(ctx: Run) -> list[dict]:
     """Every realization's Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere
-    agglomerated departure of docs/model.md §11 item 6 (bench_lpr_paths: paired over 6 seeds,
+    agglomerated departure (when its CSV is in the same folder) of docs/model.md §11 item 6 (bench_lpr_paths: paired over 6 seeds,
     point law), with the 95% prediction interval of one new realization drawn from those seeds,
     mean +- t(0.975, 5) s sqrt(1 + 1/6)."""
     import csv
@@ -211,12 +213,15 @@ def summary(ctx: Run) -> list[dict]:
     from scipy import stats
 
     ref: dict[str, dict[float, float]] = {"mean": {}, "std": {}}
-    with open(ctx.out / "lpr_paths_curves.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            for key in ref:
-                if r["path"] == f"paired LPR - iso {'mean' if key == 'mean' else 'seed std'}, " \
-                        "agglomerated":  # fmt: skip
-                    ref[key][round(float(r["vv"]), 2)] = float(r["sss"])
+    ref_file = ctx.out / "lpr_paths_curves.csv"
+    if ref_file.exists():
+        with open(ref_file, newline="") as fh:
+            for r in csv.DictReader(fh):
+                for key in ref:
+                    which = "mean" if key == "mean" else "seed std"
+                    if r["path"] == f"paired LPR - iso {which}, agglomerated":
+                        ref[key][round(float(r["vv"]), 2)] = float(r["sss"])
+    grid = sorted(ref["mean"]) or [round(v, 2) for v in np.arange(0.65, 0.951, 0.05)]
     half = stats.t.ppf(0.975, 5) * np.sqrt(1 + 1 / 6)
     rows, seeds = [], {}
     for f in sorted(ctx.out.glob("lpr_neck_rve_seed*_paths.csv")):
@@ -228,17 +233,21 @@ def summary(ctx: Run) -> list[dict]:
         lpr, iso = (np.array(paths[k]) for k in ("LPR neck", "isotropic"))
         mono = np.maximum.accumulate(lpr[:, 0])
         seeds[tag] = {}
-        for g in sorted(ref["mean"]):
+        for g in grid:
             if g > mono[-1] + 1e-9:
                 continue
             d = float(np.interp(g, mono, lpr[:, 1]) - np.interp(g, iso[:, 0], iso[:, 1]))
-            m, sd = ref["mean"][g], ref["std"][g]
             seeds[tag][g] = d
-            rows.append(dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="",
-                             ref_mean=m, ref_std=sd, z=(d - m) / sd,
-                             inside_95=bool(abs(d - m) <= half * sd)))  # fmt: skip
-    ctx.write_csv(rows, "summary")
+            row = dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="")
+            if g in ref["mean"]:
+                m, sd = ref["mean"][g], ref["std"][g]
+                row.update(ref_mean=m, ref_std=sd, z=(d - m) / sd,
+                           inside_95=bool(abs(d - m) <= half * sd))  # fmt: skip
+            rows.append(row)
+    ctx.write_csv(rows)
     print_rows(rows)
+    if not ref["mean"]:
+        return rows
     import matplotlib
 
     matplotlib.use("Agg")
@@ -259,7 +268,7 @@ def summary(ctx: Run) -> list[dict]:
     ax.set_title("agglomerated compacts: the LPR departure")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(ctx.file("png", "summary"), dpi=110)
+    fig.savefig(ctx.file("png"), dpi=110)
     plt.close(fig)
     return rows
 
