@@ -23,13 +23,17 @@ peak RSS at 100,000 under 8 GB. Every finished run is appended to lpr_neck_runs.
 reused by a later call with the same sizes and steps (so a stopped benchmark continues). Writes
 lpr_neck.csv, lpr_neck.png, lpr_neck_runs.jsonl and lpr_neck.log (every step).
 
-Measured (results/lpr_neck.csv, 2026-12-19, one thread per run, load 2-4 on the 2 cores):
-median s/step point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 3.98;
-29,247: 22.1 / 25.4 / 14.2; 98,351: 252 / 224 / 32.6 (AMG-CG 6.9x neck PARDISO, target 5x:
-pass; target 15 s: FAIL; 25 iterations; the cold first step fell back to PARDISO). Peak RSS at
-98,351: 5.6 / 5.6 / 6.2 GB (target 8 GB: pass). The 98,351 AMG-CG run took 12 steps (--long 12),
-too few and too close to green for its V_V^S projection to mean anything (qmc V_V^S moves by
-less than its noise in 12 steps of max_move 0.01).
+Measured (results/lpr_neck.csv; one thread per run on the shared 2-core machine): median s/step
+point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 1.44; 29,247: 22.1 / 25.4 /
+3.88; 98,351: 252 / 224 / 13.3 (12 steps; mean 16.5 s; 18 iterations, 9-46; AMG-CG 16.9x neck
+PARDISO: target 5x pass; target 15 s: pass in the median, not in the mean). Peak RSS at 98,351:
+5.6 / 5.6 / 1.7 GB (target 8 GB: pass). The PARDISO columns are from 2026-12-19 (load 2-4),
+carried by ``--only neck:amg`` into the AMG-CG rerun of 2026-12-20 (load 3-4 at 10,000 and
+30,000, about 2 at 98,351). results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50
+--long-max-move 0.05 --out DIR`` stopped after 18 steps and summarised with ``--summary-only``
+(load 3-4): median 41.7 s a step, 29 iterations (13-64), 3 hierarchy builds, V_V^S 0.5986 to
+0.6080; its projection to 0.95 (639 steps, 8.7 h at that load) rests on 18 steps of a noisy
+(qmc) V_V^S.
 """
 
 from __future__ import annotations
@@ -145,13 +149,13 @@ def _from_log(log) -> dict:
         return out
     for line in log.read_text().splitlines():
         if line.startswith("# ") and "--one" in line:
-            n, law, solver, k = line.split("--one", 1)[1].split()[0].split(",")
-            cur = out.setdefault((int(n), law, solver, int(k)), [])
+            n, law, solver, k, *mm = line.split("--one", 1)[1].split()[0].split(",")
+            cur = out.setdefault((int(n), law, solver, int(k), float(mm[0]) if mm else 0.01), [])
             cur.clear()
         elif line.startswith("{") and cur is not None:
             cur.append(json.loads(line))
     res = {}
-    for (n, law, solver, k), rows in out.items():
+    for (n, law, solver, k, mm), rows in out.items():
         after = rows[1:] if len(rows) > 1 else rows
         if not after:
             continue
@@ -165,7 +169,10 @@ def _from_log(log) -> dict:
             step=float(np.median([r["contacts"] + r["assembly"] + r["solve"] for r in after])),
             solve=float(np.median([r["solve"] for r in after])),
             wall=float(np.median([r["wall"] for r in after])),
+            mean_wall=float(np.mean([r["wall"] for r in after])),
             iterations=float(np.median([r["iterations"] for r in after])),
+            max_move=mm,
+            rebuilds=int(sum(r["setup"] > 0.2 * r["solve"] for r in rows if r["solver"] == "amg")),
             vv0=float("nan"),
             vv=rows[-1]["vv"],
             peak_rss_gb=float("nan"),
