@@ -109,12 +109,12 @@ def contraction_start(
     """
     f = len(centers)
     on = np.ones(f, dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
-    U = np.zeros((f, 6, 4))
+    modes = np.zeros((f, 6, 4))
     if on.any():
-        U[on, :3, 0] = centers[on] - centers[on].mean(axis=0)
+        modes[on, :3, 0] = centers[on] - centers[on].mean(axis=0)
     for a in range(3):
-        U[on, a, 1 + a] = 1.0
-    U = U.reshape(6 * f, 4)
+        modes[on, a, 1 + a] = 1.0
+    U = modes.reshape(6 * f, 4)
     KU = np.column_stack([K @ U[:, k] for k in range(4)])
     G = U.T @ KU
     try:
