@@ -244,6 +244,18 @@ def summary(ctx: Run) -> list[dict]:
                 row.update(ref_mean=m, ref_std=sd, z=(d - m) / sd,
                            inside_95=bool(abs(d - m) <= half * sd))  # fmt: skip
             rows.append(row)
+    for g in grid:  # the realizations together against item 6: Welch's t (item 6 has 6 seeds)
+        d = np.array([v[g] for v in seeds.values() if g in v])
+        if len(d) < 2 or g not in ref["mean"]:
+            continue
+        m, sd = ref["mean"][g], ref["std"][g]
+        a, b = d.var(ddof=1) / len(d), sd**2 / 6
+        t = (d.mean() - m) / np.sqrt(a + b)
+        dof = (a + b) ** 2 / (a**2 / (len(d) - 1) + b**2 / 5)
+        rows.append(dict(name=f"all {len(d)}: mean departure at V_V^S {g:.2f}", value=float(d.mean()),
+                         unit="", std=float(d.std(ddof=1)), ref_mean=m, ref_std=sd,
+                         welch_t=float(t), welch_dof=float(dof),
+                         p_two_sided=float(2 * stats.t.sf(abs(t), dof))))  # fmt: skip
     ctx.write_csv(rows)
     print_rows(rows)
     if not ref["mean"]:
