@@ -250,7 +250,9 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
                 if step:
                     results[(n, law, solver)] = dict(n=int(old[0]["n"]), step=step[0])
                 continue
-            if (n, law, solver, k) in done and done[(n, law, solver, k)].get("max_move", 0.01) == mm:
+            if (n, law, solver, k) in done and done[(n, law, solver, k)].get(
+                "max_move", 0.01
+            ) == mm:
                 r = done[(n, law, solver, k)]
             elif summary_only:
                 if (n, law, solver, k) not in partial:

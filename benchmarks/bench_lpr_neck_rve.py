@@ -141,8 +141,11 @@ def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = 
         dict(name=f"{tag}: LPR neck: status", value=run.status, unit=""),
         dict(name=f"{tag}: LPR neck: steps", value=run.last.step, unit="steps"),
         dict(name=f"{tag}: LPR neck: V_V^S reached", value=run.last.vv, unit="V_V^S"),
-        dict(name=f"{tag}: LPR neck: wall time of this call", value=time.perf_counter() - t0,
-             unit="s"),  # fmt: skip
+        dict(
+            name=f"{tag}: LPR neck: wall time of this call",
+            value=time.perf_counter() - t0,
+            unit="s",
+        ),
     ]
     green_vv = float(lpr_path[0, 0])  # the history starts at the green state, resumed or not
     top = max(z["until"], run.last.vv)  # a resumed run may be past ``until``
@@ -151,8 +154,13 @@ def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = 
     mono = np.maximum.accumulate(lpr_path[:, 0])
     for g in np.round(np.arange(0.65, run.last.vv + 1e-9, 0.05), 2):
         d = np.interp(g, mono, lpr_path[:, 1]) - np.interp(g, iso_path[:, 0], iso_path[:, 1])
-        rows.append(dict(name=f"{tag}: Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
-                         value=float(d), unit=""))  # fmt: skip
+        rows.append(
+            dict(
+                name=f"{tag}: Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
+                value=float(d),
+                unit="",
+            )
+        )
     curves = [dict(path="LPR neck", vv=a, sss=b) for a, b in lpr_path]
     curves += [dict(path="isotropic", vv=a, sss=b) for a, b in iso_path]
     ctx.write_csv(curves, f"{tag}_paths")
@@ -162,8 +170,9 @@ def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = 
         maps["LPR neck"] = _maps(picked, vvs)
         maps["isotropic"] = _maps(list(vs.sinter_isotropic(green, vv=vvs)), vvs)
         for name, (_, path) in maps.items():
-            rows.append(dict(name=f"{tag}: {name}: SAF-CA peak moves", value=" ".join(path.moves),
-                             unit=""))  # fmt: skip
+            rows.append(
+                dict(name=f"{tag}: {name}: SAF-CA peak moves", value=" ".join(path.moves), unit="")
+            )
     ctx.write_csv(rows, tag)
     print_rows(rows)
     _figures(ctx, tag, lpr_path, iso_path, maps, vvs)
@@ -205,9 +214,10 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
 
 def summary(ctx: Run) -> list[dict]:
     """Every realization's Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere
-    agglomerated departure (when its CSV is in the same folder) of docs/model.md §11 item 6 (bench_lpr_paths: paired over 6 seeds,
-    point law), with the 95% prediction interval of one new realization drawn from those seeds,
-    mean +- t(0.975, 5) s sqrt(1 + 1/6)."""
+    agglomerated departure of docs/model.md §11 item 6 (bench_lpr_paths: paired over 6 seeds,
+    point law; when its CSV is in the same folder), with the 95% prediction interval of one new
+    realization drawn from those seeds, mean +- t(0.975, 5) s sqrt(1 + 1/6), and Welch's t of
+    the realizations together against those seeds."""
     import csv
 
     from scipy import stats
@@ -241,8 +251,9 @@ def summary(ctx: Run) -> list[dict]:
             row = dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="")
             if g in ref["mean"]:
                 m, sd = ref["mean"][g], ref["std"][g]
-                row.update(ref_mean=m, ref_std=sd, z=(d - m) / sd,
-                           inside_95=bool(abs(d - m) <= half * sd))  # fmt: skip
+                row.update(
+                    ref_mean=m, ref_std=sd, z=(d - m) / sd, inside_95=bool(abs(d - m) <= half * sd)
+                )
             rows.append(row)
     for g in grid:  # the realizations together against item 6: Welch's t (item 6 has 6 seeds)
         d = np.array([v[g] for v in seeds.values() if g in v])
@@ -252,10 +263,19 @@ def summary(ctx: Run) -> list[dict]:
         a, b = d.var(ddof=1) / len(d), sd**2 / 6
         t = (d.mean() - m) / np.sqrt(a + b)
         dof = (a + b) ** 2 / (a**2 / (len(d) - 1) + b**2 / 5)
-        rows.append(dict(name=f"all {len(d)}: mean departure at V_V^S {g:.2f}", value=float(d.mean()),
-                         unit="", std=float(d.std(ddof=1)), ref_mean=m, ref_std=sd,
-                         welch_t=float(t), welch_dof=float(dof),
-                         p_two_sided=float(2 * stats.t.sf(abs(t), dof))))  # fmt: skip
+        rows.append(
+            dict(
+                name=f"all {len(d)}: mean departure at V_V^S {g:.2f}",
+                value=float(d.mean()),
+                unit="",
+                std=float(d.std(ddof=1)),
+                ref_mean=m,
+                ref_std=sd,
+                welch_t=float(t),
+                welch_dof=float(dof),
+                p_two_sided=float(2 * stats.t.sf(abs(t), dof)),
+            )
+        )
     ctx.write_csv(rows)
     print_rows(rows)
     if not ref["mean"]:
@@ -269,8 +289,9 @@ def summary(ctx: Run) -> list[dict]:
     m = np.array([ref["mean"][v] for v in g])
     sd = np.array([ref["std"][v] for v in g])
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    ax.fill_between(g, m - half * sd, m + half * sd, color="0.85",
-                    label="one new 5,000-sphere realization, 95%")  # fmt: skip
+    ax.fill_between(
+        g, m - half * sd, m + half * sd, color="0.85", label="one new 5,000-sphere realization, 95%"
+    )
     ax.plot(g, m, "k-", label="5,000 spheres, mean of 6 (point law)")
     for tag, d in seeds.items():
         ax.plot(list(d), list(d.values()), "o-", label=f"14,301 in the RVE, neck law, {tag}")
@@ -290,8 +311,11 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=None, help="folder of the run's checkpoint")
     ap.add_argument("--seed", type=int, default=1, help="realization (packing rng; voids 100 + it)")
     ap.add_argument("--until", type=float, default=None, help="stop the LPR run at this V_V^S")
-    ap.add_argument("--summary", action="store_true",
-                    help="run nothing: every realization's departure beside the 5,000-sphere one")  # fmt: skip
+    ap.add_argument(
+        "--summary",
+        action="store_true",
+        help="run nothing: every realization's departure beside the 5,000-sphere one",
+    )
     args = ap.parse_args(argv)
     headless()
     if args.summary:

@@ -336,14 +336,17 @@ def rigid_modes(centers: np.ndarray, length: np.ndarray | None = None) -> np.nda
     return B.reshape(6 * f, 6)
 
 
-def embed_held(K: sp.bsr_matrix, b: np.ndarray, free: np.ndarray) -> tuple[sp.bsr_matrix, np.ndarray]:
+def embed_held(
+    K: sp.bsr_matrix, b: np.ndarray, free: np.ndarray
+) -> tuple[sp.bsr_matrix, np.ndarray]:
     """The free system K x = b inside one over all n particles: (K_n, b_n).
 
     Held particles get an identity block, scaled to the median diagonal entry of K, and a zero
     right-hand side, so their velocities are zero and the free ones solve K x = b exactly. The
     number of unknowns then stays 6 n while particles join or leave the contact network, and an
-    AMG hierarchy can be kept across such changes (at 100,000 particles some particle does so in
-    most steps near green, and each change had forced a new hierarchy).
+    AMG hierarchy can be kept across such changes (at 98,351 particles near green a change of the
+    free set or of the Verlet list had forced a new hierarchy in 3 of the first 5 steps at
+    max_move 0.05).
 
     Examples
     --------
@@ -465,11 +468,11 @@ class SolverCache:
     iterations of its first plus 5, and the excess iterations summed since the build stay
     within twice those of the first solve (``excess``). ``source`` is what the caller needs to
     build the same hierarchy again (the LPR run keeps the centres, radii and listed pairs it was
-    built from, so that a resumed run continues bit for bit). (A factor of an earlier step's K is no such help for
-    the point-contact law: along its near-mechanisms, whose stiffness is close to the tiny
-    rotational drag, the change of K between steps dominates, and CG preconditioned by the old
-    factor needed 20-40 iterations to gain 3 decades at 10,000 particles, more than a new
-    factor.)
+    built from, so that a resumed run continues bit for bit). (A factor of an earlier step's K is
+    no such help for the point-contact law: along its near-mechanisms, whose stiffness is close
+    to the tiny rotational drag, the change of K between steps dominates, and CG preconditioned
+    by the old factor needed 20-40 iterations to gain 3 decades at 10,000 particles, more than a
+    new factor.)
     """
 
     __slots__ = ("built", "excess", "iters0", "key", "ml", "source")
@@ -700,8 +703,8 @@ def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter, col
                 raise
             continue
         if cold:
-            pass
-        elif cache.iters0 is None:
+            return x1, its, setup
+        if cache.iters0 is None:
             cache.iters0 = max(its, 1)
         else:
             # a kept hierarchy costs iterations as the contacts change; a new one costs a

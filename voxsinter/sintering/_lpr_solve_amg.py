@@ -14,8 +14,9 @@ of iterations. The pieces:
   sintering mostly is (measured at 10,000 particles, green compact: relative residual 3.6e-4 at
   the start, 34 iterations against 52 from zero).
 * **Reuse.** The hierarchy is kept (:class:`~voxsinter.sintering._lpr_assembly.SolverCache`)
-  while the unknowns and the listed contact pairs stay the same and the iterations stay below
-  twice those of its first solve plus 5; otherwise it is rebuilt for the next solve. A kept
+  while the unknowns stay the same (the LPR run solves over all particles), no solve takes more
+  than twice the iterations of its first warm one plus 5, and the excess iterations summed
+  since the build stay within twice those; otherwise it is rebuilt for the next solve. A kept
   hierarchy takes the current K as its finest operator (:func:`refresh_hierarchy`).
 * **Stopping rule on the translations.** CG stops when the relative residual is at most ``tol``
   *and* the estimated error of the translational velocities is at most ``vtol`` times the

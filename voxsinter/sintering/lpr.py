@@ -115,7 +115,7 @@ _NECK_AMG_MIN = 10_000
 # the AMG-CG solve of the neck law: translation tolerance (relative to the largest speed) and
 # the residual tolerance when none is given. 1e-5 of the largest speed moves a particle by at
 # most 1e-5 max_move R per step more than the direct solve would; measured against PARDISO
-# (docs/model.md §6): 3.4e-6 at 9,590 particles in 9 iterations, where 1e-7 took 31
+# (docs/model.md §6): 1.3e-6 at 9,590 particles in 11 iterations, where 1e-7 took 26
 _VTOL = 1e-5
 _ITER_TOL = 1e-8
 _SOLVERS = ("auto", "direct", "pardiso", "superlu", "cg", "amg")
