@@ -227,6 +227,37 @@ def test_contraction_start_is_exact_on_its_subspace_and_never_worse_than_zero():
     np.testing.assert_allclose(S.contraction_start(K, K @ want, x), want, rtol=0, atol=1e-12)
 
 
+def test_patch_start_solves_the_joined_particles_exactly_and_never_worse():
+    """A moving particle with an all-zero start (it joined the network this step) and its
+    neighbours are solved for with the rest of the start kept: the residual on that patch is
+    zero, the energy-norm error does not grow, and a start with no such particle is kept."""
+    import scipy.sparse.linalg as spla
+
+    c = big_lattice()
+    sy = neck_system(c)
+    K, b = sy.K.tocsr(), sy.b
+    xs = spla.spsolve(K.tocsc(), b)
+    rng = np.random.default_rng(5)
+    x0 = xs * (1 + 0.01 * rng.standard_normal(xs.size))  # a warm start with a small error
+    moving = np.ones(xs.size // 6, dtype=bool)
+    assert S.patch_start(K, b, x0, moving) is x0  # nothing joined: the start is kept
+    joined = 123
+    x0[6 * joined : 6 * joined + 6] = 0.0
+    x1 = S.patch_start(K, b, x0, moving)
+    nbrs = np.unique(K[6 * joined].indices // 6)
+    assert nbrs.size > 1
+    idx = (6 * nbrs[:, None] + np.arange(6)).ravel()
+    r1 = (b - K @ x1)[idx]
+    assert np.abs(r1).max() <= 1e-10 * np.abs(b).max()
+    energy = lambda e: float(e @ (K @ e))  # noqa: E731
+    assert energy(x1 - xs) < energy(x0 - xs)
+    outside = np.setdiff1d(np.arange(xs.size), idx)
+    np.testing.assert_array_equal(x1[outside], x0[outside])
+    held = moving.copy()
+    held[joined] = False  # a held particle (identity rows) with a zero start is left alone
+    assert S.patch_start(K, b, x0, held) is x0
+
+
 def test_cold_amg_step_starts_closer_than_zero(monkeypatch):
     """Without a warm start the AMG solve begins at the Galerkin contraction start, which on a
     real neck system is much closer to the solution than zero in the energy norm."""

@@ -48,6 +48,7 @@ from voxsinter.sintering._lpr_solve_amg import (
     amg_hierarchy,
     contraction_start,
     neck_pcg,
+    patch_start,
     refresh_hierarchy,
 )
 
@@ -576,8 +577,10 @@ def solve(
         "amg": the estimated error of the translational velocities must also be at most
         ``vtol`` times the largest speed (:mod:`voxsinter.sintering._lpr_solve_amg`).
     moving : (N / 6,) bool ndarray, optional
-        "amg" without ``x0``: the particles the contraction start moves (default all; the LPR
-        run's held particles, fixed by identity rows, do not).
+        "amg": the particles that move (default all; the LPR run's held particles, fixed by
+        identity rows, do not). Without ``x0`` the contraction start moves them; with ``x0``
+        those whose start is all zero (they joined the network this step) are solved for
+        locally first (``patch_start`` of the AMG module).
 
     Returns
     -------
@@ -625,6 +628,8 @@ def solve(
             elif backend == "amg":
                 if cold and centers is not None:
                     x = contraction_start(Kc, b, np.asarray(centers, dtype=np.float64), moving)
+                elif moving is not None:
+                    x = patch_start(Kc, b, x, moving)
                 x, its, setup = _solve_amg(
                     K, Kc, b, x, centers, length, cache, key, tol, vtol, min(maxiter, 200), cold
                 )

@@ -12,7 +12,8 @@ of iterations. The pieces:
 * **Warm start** from the previous step's velocities. The first step has none: it starts from
   the best uniform contraction plus translation (:func:`contraction_start`), which is what
   sintering mostly is (measured at 10,000 particles, green compact: relative residual 3.6e-4 at
-  the start, 34 iterations against 52 from zero).
+  the start, 34 iterations against 52 from zero). A particle that joins the network in this
+  step has no previous velocity; its start is made by a local solve (:func:`patch_start`).
 * **Reuse.** The hierarchy is kept (:class:`~voxsinter.sintering._lpr_assembly.SolverCache`)
   while the unknowns stay the same (the LPR run solves over all particles), no solve takes more
   than twice the iterations of its first warm one plus 5, and the excess iterations summed
@@ -44,10 +45,11 @@ from collections import deque
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from voxsinter.core.errors import LPRSolveError
 
-__all__ = ["amg_hierarchy", "contraction_start", "neck_pcg", "refresh_hierarchy"]
+__all__ = ["amg_hierarchy", "contraction_start", "neck_pcg", "patch_start", "refresh_hierarchy"]
 
 # the translation error is estimated from the change of the translations over this many
 # iterations (module docstring)
@@ -124,6 +126,51 @@ def contraction_start(
         return np.zeros(6 * f)
     x = U @ c
     return x if np.all(np.isfinite(x)) else np.zeros(6 * f)
+
+
+def patch_start(K: sp.csr_matrix, b: np.ndarray, x: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """The warm start with the particles that have none solved for locally.
+
+    A particle that joins the network (``moving`` now, held in the step before) starts at zero
+    velocity, and its true velocity is often the largest of the step: measured at 98,351
+    particles (max_move 0.01, the first 9 steps from green), each of the three steps in which one
+    particle joined started at a relative residual of 2e-3 to 2e-2, all of it on that particle
+    and its neighbours, against 2.4e-6 to 2.8e-6 on the other steps, and took 34-46 iterations
+    against 9-18. Here the joined particles and their neighbours in K (the patch P) take
+    x_P + K_PP^-1 (b - K x)_P, with the rest of the start kept: a block Gauss-Seidel step on P,
+    so the residual on P becomes zero and the energy-norm error never grows. On that 98,351
+    system the start's residual fell to 2.4e-6 (4 particles in P).
+
+    Parameters
+    ----------
+    K : (6 n, 6 n) sparse SPD matrix (CSR)
+    b : (6 n,) ndarray
+    x : (6 n,) ndarray
+        The warm start; a moving particle whose six entries are all zero has none.
+    moving : (n,) bool ndarray
+
+    Returns
+    -------
+    (6 n,) ndarray: ``x`` itself when no moving particle lacks a start, else a corrected copy.
+    """
+    xb = x.reshape(-1, 6)
+    joined = np.flatnonzero(np.asarray(moving, dtype=bool) & ~np.any(xb != 0.0, axis=1))
+    if joined.size == 0:
+        return x
+    rows = (6 * joined[:, None] + np.arange(6)).ravel()
+    sub = K[rows]
+    patch = np.union1d(joined, sub.indices // 6)
+    idx = (6 * patch[:, None] + np.arange(6)).ravel()
+    r = b[idx] - K[idx] @ x
+    try:
+        dx = spla.splu(K[idx][:, idx].tocsc()).solve(r)
+    except RuntimeError:  # singular patch (cannot happen for an SPD K): keep the start
+        return x
+    if not np.all(np.isfinite(dx)):
+        return x
+    out = np.array(x, dtype=np.float64)
+    out[idx] += dx
+    return out
 
 
 def refresh_hierarchy(ml, K: sp.bsr_matrix) -> None:
