@@ -1,0 +1,239 @@
+"""LPR against isotropic sintering at a chosen degree of agglomeration (docs/model.md §11 item 6).
+
+    python -m benchmarks.bench_lpr_agglomeration [--quick | --tiny] [--out DIR] [--voids K,K,..]
+                                                 [--seeds S] [--first-seed S0] [--until VV]
+
+Why: the 14,301-in-RVE compacts of benchmarks/bench_lpr_neck_rve.py (25 voids of radius 0.08 in
+the 1.4 box, spheres half the size of the 5,000-sphere ones) departed from isotropic sintering
+by +0.002..+0.018 in Sbar_SS, where item 6's 5,000-sphere compacts (the same voids) depart by
+-0.008..-0.029. Their green V_V^S deficit from the voids is 0.022 against about 0.056: a void
+removes the spheres it meets, so a hole is about r_v + R across and half-size spheres leave
+smaller holes. This benchmark changes only the degree of agglomeration, on the 5,000-sphere
+compacts of item 6 (``vs.pack`` in the 1.4 box, CV 0.24, 0.5% overlap, RVE [0.3, 1.1]^3, as
+benchmarks/bench_lpr_paths.py): ``--voids`` voids of radius 0.08 (default 10, which gives about
+the 14,301-sphere compacts' deficit; 25 is item 6's recipe).
+
+Per seed and void count: the green V_V^S deficit (plain minus agglomerated, exact, in the RVE),
+one LPR run (the reference's point-contact law, PARDISO, mu_n = 0.1, mu_t = 0.01, max_move 0.05,
+exact measures; as item 6) from green to ``--until`` (0.95), and the isotropic path of the same
+compact. Rows: per void count the paired departure Sbar_SS(LPR) - Sbar_SS(iso) at V_V^S 0.70,
+0.75, ... (mean over seeds, seed-to-seed std, t; ``vs.paired_differences``), and over every run
+the correlation of the departure at 0.80 with the deficit (Pearson r and its two-sided p).
+Results are written after every run. Full: 6 seeds from 1; quick: 400 spheres, 2 seeds to 0.75;
+tiny: 150 spheres to 0.70. Writes lpr_agglomeration.csv, lpr_agglomeration_runs.csv (per run),
+lpr_agglomeration_curves.csv and lpr_agglomeration.png (departure against deficit).
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+import time
+
+import numpy as np
+
+from ._common import Run, context, headless, parser
+from .bench_lpr_paths import _iso_path, _pack
+
+MU_N, MU_T, MAX_MOVE, VOID_RADIUS = 0.1, 0.01, 0.05, 0.08
+AT = 0.80  # the V_V^S of the deficit-departure correlation
+
+
+def _lpr(c, until):
+    import voxsinter as vs
+
+    t0 = time.perf_counter()
+    run = vs.sinter_lpr(
+        c,
+        mu_n=MU_N,
+        mu_t=MU_T,
+        contact_law="point",
+        solver="direct",
+        until_vv=until,
+        max_move=MAX_MOVE,
+        vv_method="exact",
+        rng=0,
+    )
+    vv = np.array([s.vv for s in run.states])
+    sss = np.array([s.measures.sss for s in run.states])
+    return vv, sss, time.perf_counter() - t0, run.last.step, run.status
+
+
+def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[dict]:
+    """The benchmark (module docstring)."""
+    import voxsinter as vs
+
+    n = 150 if ctx.tiny else (400 if ctx.quick else 5000)
+    until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
+    k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
+    seeds = tuple(range(first_seed, first_seed + k))
+    grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
+    runs, table, curves = [], [], []
+    for seed in seeds:
+        c = _pack(n, seed)
+        green_vv = vs.sphere_measures(c, method="exact").vv
+        for nv in voids:
+            a = vs.agglomerate(c, n_voids=nv, void_radius=VOID_RADIUS, rng=100 + seed)
+            deficit = green_vv - vs.sphere_measures(a, method="exact").vv
+            vv, sss, sec, steps, status = _lpr(a, until)
+            iv, isss = _iso_path(a, until)
+            mono = np.maximum.accumulate(vv)
+            dep = {}
+            for g in grid[grid <= vv.max() + 1e-9]:
+                lpr_g, iso_g = float(np.interp(g, mono, sss)), float(np.interp(g, iv, isss))
+                dep[float(g)] = lpr_g - iso_g
+                for model, val in (("lpr", lpr_g), ("isotropic", iso_g)):
+                    table.append(
+                        dict(
+                            realization=seed,
+                            variant=model,
+                            label=f"voids {nv} {g:.2f}",
+                            voids=nv,
+                            target_vv=float(g),
+                            sss=val,
+                        )
+                    )
+            runs.append(
+                dict(
+                    seed=seed,
+                    voids=nv,
+                    spheres=a.n,
+                    deficit=deficit,
+                    steps=steps,
+                    status=status,
+                    seconds=sec,
+                    vv_reached=float(vv.max()),
+                    **{f"departure_{g:.2f}": d for g, d in dep.items()},
+                )
+            )
+            curves += [dict(seed=seed, voids=nv, model="lpr", vv=x, sss=y) for x, y in zip(vv, sss)]
+            curves += [
+                dict(seed=seed, voids=nv, model="isotropic", vv=x, sss=y) for x, y in zip(iv, isss)
+            ]
+            print(
+                f"seed {seed} voids {nv}: {a.n} spheres, deficit {deficit:.4f}, {steps} steps, "
+                f"{sec:.0f} s, {status}; departure "
+                + " ".join(f"{g:.2f} {d:+.4f}" for g, d in dep.items()),
+                flush=True,
+            )
+            rows = _summary(runs, table, voids)
+            _write(rows, ctx.file("csv"))
+            _write(runs, ctx.file("csv", "runs"))
+            _write(curves, ctx.file("csv", "curves"))
+    _figure(runs, ctx.file("png"))
+    return rows
+
+
+def _summary(runs, table, voids):
+    from scipy import stats
+
+    import voxsinter as vs
+    from voxsinter.core.results import ResultsTable
+
+    rows = []
+    for nv in voids:
+        mine = [r for r in runs if r["voids"] == nv]
+        if not mine:
+            continue
+        d = np.array([r["deficit"] for r in mine])
+        rows.append(
+            dict(
+                name=f"voids {nv}: green V_V^S deficit, mean of {len(d)} seeds",
+                value=float(d.mean()),
+                std=float(d.std(ddof=1)) if len(d) > 1 else "",
+                n=len(d),
+            )
+        )
+        part = [r for r in table if r["voids"] == nv]
+        both = [
+            r
+            for r in part
+            if sum(q["label"] == r["label"] and q["realization"] == r["realization"] for q in part)
+            == 2
+        ]
+        if len({r["realization"] for r in both}) < 2:
+            continue
+        pd = vs.paired_differences(ResultsTable(both), reference="isotropic")
+        for r in pd.rows:
+            rows.append(
+                dict(
+                    name=f"LPR - isotropic Sbar_SS, {r['label']}",
+                    value=r["sss_diff"],
+                    std=r["sss_diff_std"],
+                    se=r["sss_diff_se"],
+                    t=r["sss_t"],
+                    n=r["n"],
+                )
+            )
+    key = f"departure_{AT:.2f}"
+    pts = [(r["deficit"], r[key]) for r in runs if key in r]
+    if len(pts) >= 3:
+        x, y = np.array(pts).T
+        res = stats.pearsonr(x, y)
+        rows.append(
+            dict(
+                name=f"correlation of the departure at V_V^S {AT:.2f} with the deficit "
+                f"(Pearson r, {len(x)} runs)",
+                value=float(res.statistic),
+                p=float(res.pvalue),
+                n=len(x),
+            )
+        )
+    return rows
+
+
+def _write(rows, path):
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _figure(runs, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    key = f"departure_{AT:.2f}"
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for k, nv in enumerate(sorted({r["voids"] for r in runs})):
+        pts = [(r["deficit"], r[key]) for r in runs if r["voids"] == nv and key in r]
+        if pts:
+            ax.scatter(*zip(*pts, strict=True), color=f"C{k}", label=f"{nv} voids of radius 0.08")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    drawn = bool(ax.collections)
+    ax.set_xlabel("green V_V^S deficit from the voids (plain - agglomerated)")
+    ax.set_ylabel(f"Sbar_SS(LPR) - Sbar_SS(iso) at V_V^S {AT:.2f}")
+    ax.set_title("5,000-sphere compacts, one point per seed")
+    if drawn:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--voids", default="10", help="void counts, comma-separated (default 10)")
+    ap.add_argument("--seeds", type=int, default=None, help="number of seeds")
+    ap.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
+    ap.add_argument("--until", type=float, default=None, help="final V_V^S")
+    args = ap.parse_args(argv)
+    voids = tuple(int(v) for v in args.voids.split(","))
+    headless()
+    run(
+        context(args, __file__),
+        voids=voids,
+        n_seeds=args.seeds,
+        first_seed=args.first_seed,
+        until=args.until,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
