@@ -1,10 +1,10 @@
 """The neck law's AMG-CG solve against its direct solve over a whole LPR run.
 
     python -m benchmarks.bench_lpr_neck_agree [--quick | --tiny] [--out DIR] [--n N]
-                                              [--minutes M] [--until VV]
+                                              [--minutes M] [--until VV] [--compact KIND]
 
-Two LPR runs of the same green compact (``vs.pack(n, rng=0)``; full: 10,000 requested spheres,
-quick 2,000, tiny 700) with the finite-neck law, one solved by ``solver="amg"`` and one by
+Two LPR runs of the same green compact (full: 10,000 requested spheres, quick 2,000, tiny 700)
+with the finite-neck law, one solved by ``solver="amg"`` and one by
 ``solver="direct"`` (PARDISO), stepped in lockstep from green towards ``--until`` (0.95),
 max_move 0.05, exact V_V^S and Sbar_SS of the fixed RVE at every step. After every step: the
 largest distance between the two runs' particle centres in units of the mean radius, and the
@@ -13,8 +13,12 @@ differences of V_V^S and Sbar_SS. Both runs stop when either reaches ``until`` o
 reach 0.95 at 10,000 particles, and the CSV says how far it got). The tolerance stated in
 docs/model.md §6: the AMG-CG translations agree with the direct ones to ~3e-7 of the largest
 speed per step, i.e. ~3e-8 R per step at max_move 0.05 at most, and over a run of k steps at
-most about k times that. Writes lpr_neck_agree.csv (summary rows and one row per step) and
-lpr_neck_agree.png.
+most about k times that. ``--compact rve`` (the default) is benchmarks/bench_lpr_paths.py's
+compact (``vs.pack`` in the 1.4 box, CV 0.24, 0.5% overlap, RVE [0.3, 1.1]^3), whose RVE stays a
+mean radius inside the shrinking compact up to 0.95; ``--compact pack`` is ``vs.pack(n, rng=0)``,
+whose RVE meets that boundary rule at V_V^S 0.80 (measured 2026-12-20: 165 steps). Writes
+lpr_neck_agree.csv (summary rows and one row per step; rewritten every 10 steps, so a stopped
+run leaves its steps so far) and lpr_neck_agree.png.
 """
 
 from __future__ import annotations
@@ -29,18 +33,19 @@ from ._common import Run, context, headless, parser, print_rows
 MAX_MOVE = 0.05
 
 
-def run(ctx: Run, n=None, minutes=None, until=0.95) -> list[dict]:
+def run(ctx: Run, n=None, minutes=None, until=0.95, compact="rve") -> list[dict]:
     """The benchmark (module docstring)."""
     import voxsinter as vs
 
+    from .bench_lpr_paths import _pack
+
     n = n or (700 if ctx.tiny else (2000 if ctx.quick else 10_000))
     minutes = minutes or (1.0 if ctx.tiny else (10.0 if ctx.quick else 60.0))
-    c = vs.pack(n, rng=0)
+    c = _pack(n, 0) if compact == "rve" else vs.pack(n, rng=0)
     kw = dict(contact_law="neck", until_vv=until, max_move=MAX_MOVE, vv_method="exact", lazy=True)
     runs = {s: vs.sinter_lpr(c, solver=s, **kw) for s in ("amg", "direct")}
     rmean = float(np.mean(c.radii))
     steps, t0 = [], time.perf_counter()
-    rows: list[dict] = []
     while all(r.status == "running" for r in runs.values()):
         a, d = (runs[s].step() for s in ("amg", "direct"))
         for r in runs.values():
@@ -65,12 +70,22 @@ def run(ctx: Run, n=None, minutes=None, until=0.95) -> list[dict]:
         )
         if a.step % 10 == 0:
             print(f"step {a.step}: V_V^S {a.vv:.4f}, max |dx| {dx / rmean:.2e} R", flush=True)
+            ctx.write_csv(_summary(c, runs, steps, compact) + steps)
         if time.perf_counter() - t0 > 60 * minutes:
             break
+    rows = _summary(c, runs, steps, compact)
+    rows += steps
+    ctx.write_csv(rows)
+    print_rows(rows[:10])
+    _figure(steps, ctx.file("png"))
+    return rows
+
+
+def _summary(c, runs, steps, compact):
     last = steps[-1] if steps else {}
     dx = np.array([s["value"] for s in steps])
-    rows += [
-        dict(name="spheres", value=c.n, unit=""),
+    return [
+        dict(name="spheres", value=c.n, unit="", note=f"compact: {compact}"),
         dict(
             name="steps taken (both runs)",
             value=len(steps),
@@ -114,11 +129,6 @@ def run(ctx: Run, n=None, minutes=None, until=0.95) -> list[dict]:
             unit="s",
         ),
     ]
-    rows += steps
-    ctx.write_csv(rows)
-    print_rows(rows[:10])
-    _figure(steps, ctx.file("png"))
-    return rows
 
 
 def _figure(steps, path):
@@ -142,9 +152,18 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=None, help="requested spheres")
     ap.add_argument("--minutes", type=float, default=None, help="wall-time budget")
     ap.add_argument("--until", type=float, default=0.95, help="final V_V^S")
+    ap.add_argument(
+        "--compact", choices=("rve", "pack"), default="rve", help="green compact (docstring)"
+    )
     args = ap.parse_args(argv)
     headless()
-    run(context(args, __file__), n=args.n, minutes=args.minutes, until=args.until)
+    run(
+        context(args, __file__),
+        n=args.n,
+        minutes=args.minutes,
+        until=args.until,
+        compact=args.compact,
+    )
     return 0
 
 
