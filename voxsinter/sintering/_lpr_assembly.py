@@ -44,6 +44,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from voxsinter.core.errors import LPRSolveError
+from voxsinter.sintering._lpr_kernels import contact_blocks_kernel
 from voxsinter.sintering._lpr_solve_amg import (
     amg_hierarchy,
     contraction_start,
@@ -96,19 +97,6 @@ class SolveInfo:
     backend: str = ""
 
 
-def skew(e: np.ndarray) -> np.ndarray:
-    """(m, 3, 3) cross-product matrices [e]_x with [e]_x y = e x y."""
-    m = len(e)
-    out = np.zeros((m, 3, 3))
-    out[:, 0, 1] = -e[:, 2]
-    out[:, 0, 2] = e[:, 1]
-    out[:, 1, 0] = e[:, 2]
-    out[:, 1, 2] = -e[:, 0]
-    out[:, 2, 0] = -e[:, 1]
-    out[:, 2, 1] = e[:, 0]
-    return out
-
-
 def contact_blocks(
     normal: np.ndarray,
     d_ij: np.ndarray,
@@ -117,48 +105,33 @@ def contact_blocks(
     mu_n: float,
     mu_t: float,
     neck: tuple[np.ndarray, np.ndarray] | None = None,
+    scale_i: np.ndarray | None = None,
+    scale_j: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 6 x 6 blocks K_ii, K_jj, K_ij of every contact, each (m, 6, 6) (module docstring).
 
     ``neck``: (c_t, c_r), each (m,), the twisting and rolling coefficients of the finite-neck
-    law (None: the point-contact law).
+    law (None: the point-contact law). ``scale_i``, ``scale_j``: (m, 6) scales of the unknowns
+    of i and j, applied as diag(s_i) K_ii diag(s_i), diag(s_j) K_jj diag(s_j) and
+    diag(s_i) K_ij diag(s_j) (None: ones). Built in one pass by a numba kernel
+    (:mod:`voxsinter.sintering._lpr_kernels`).
     """
-    e = np.asarray(normal, dtype=np.float64)
+    e = np.ascontiguousarray(normal, dtype=np.float64)
     m = len(e)
-    eye = np.eye(3)
-    ee = e[:, :, None] * e[:, None, :]
-    P = eye - ee
-    M = mu_n * ee + mu_t * P
-    E = skew(e)
-    a = np.asarray(weight, dtype=np.float64)[:, None, None]
-    dij = np.asarray(d_ij, dtype=np.float64)[:, None, None]
-    dji = np.asarray(d_ji, dtype=np.float64)[:, None, None]
-    kii = np.empty((m, 6, 6))
-    kjj = np.empty((m, 6, 6))
-    kij = np.empty((m, 6, 6))
-    aM = a * M
-    aE = a * mu_t * E
-    aP = a * mu_t * P
-    kii[:, :3, :3] = aM
-    kii[:, :3, 3:] = -dij * aE
-    kii[:, 3:, :3] = dij * aE
-    kii[:, 3:, 3:] = dij * dij * aP
-    kjj[:, :3, :3] = aM
-    kjj[:, :3, 3:] = dji * aE
-    kjj[:, 3:, :3] = -dji * aE
-    kjj[:, 3:, 3:] = dji * dji * aP
-    kij[:, :3, :3] = -aM
-    kij[:, :3, 3:] = -dji * aE
-    kij[:, 3:, :3] = -dij * aE
-    kij[:, 3:, 3:] = dij * dji * aP
-    if neck is not None:
-        ct = np.asarray(neck[0], dtype=np.float64)[:, None, None]
-        cr = np.asarray(neck[1], dtype=np.float64)[:, None, None]
-        C = ct * ee + cr * P
-        kii[:, 3:, 3:] += C
-        kjj[:, 3:, 3:] += C
-        kij[:, 3:, 3:] -= C
-    return kii, kjj, kij
+    zeros, ones = np.zeros(m), np.ones((m, 6))
+    ct, cr = (zeros, zeros) if neck is None else neck
+    return contact_blocks_kernel(
+        e,
+        np.ascontiguousarray(d_ij, dtype=np.float64),
+        np.ascontiguousarray(d_ji, dtype=np.float64),
+        np.ascontiguousarray(weight, dtype=np.float64),
+        float(mu_n),
+        float(mu_t),
+        np.ascontiguousarray(ct, dtype=np.float64),
+        np.ascontiguousarray(cr, dtype=np.float64),
+        ones if scale_i is None else np.ascontiguousarray(scale_i, dtype=np.float64),
+        ones if scale_j is None else np.ascontiguousarray(scale_j, dtype=np.float64),
+    )
 
 
 def neck_coefficients(
@@ -249,14 +222,12 @@ def assemble(
     v0 = np.asarray(v0, dtype=np.float64)[live]
     if neck is not None:
         neck = (np.asarray(neck[0])[live], np.asarray(neck[1])[live])
-    kii, kjj, kij = contact_blocks(e, dij, dji, w, mu_n, mu_t, neck)
+    si = sj = None
     if length is not None:
         sc = np.ones((n, 6))
         sc[:, 3:] = 1.0 / np.asarray(length, dtype=np.float64)[:, None]
         si, sj = sc[i], sc[j]
-        kii *= si[:, :, None] * si[:, None, :]
-        kjj *= sj[:, :, None] * sj[:, None, :]
-        kij *= si[:, :, None] * sj[:, None, :]
+    kii, kjj, kij = contact_blocks(e, dij, dji, w, mu_n, mu_t, neck, si, sj)
     ri, rj = index[i], index[j]
     # diagonal blocks: sum over contacts, all 36 entries at once as one sparse product
     # (72 bincounts took 0.15 s at 10,000 particles)
@@ -364,12 +335,20 @@ def embed_held(
     Kb = K if isinstance(K, sp.bsr_matrix) and K.blocksize == (6, 6) else K.tobsr((6, 6))
     diag = K.diagonal()
     scale = float(np.median(diag)) if diag.size else 1.0
-    rows = np.r_[np.repeat(idx, np.diff(Kb.indptr)), held]
-    cols = np.r_[idx[Kb.indices], held]
-    data = np.concatenate([Kb.data, np.broadcast_to(scale * np.eye(6), (len(held), 6, 6))])
-    order = np.lexsort((cols, rows))
-    indptr = np.searchsorted(rows[order], np.arange(n + 1))
-    Kn = sp.bsr_matrix((data[order], cols[order], indptr), shape=(6 * n, 6 * n))
+    # the free rows keep their blocks in order (idx is increasing), each held row gets one: a
+    # single scatter into place (a lexsort of all blocks took 1.2 s at 98,351 particles)
+    count = np.ones(n, dtype=np.int64)
+    count[idx] = np.diff(Kb.indptr)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(count, out=indptr[1:])
+    dest = np.repeat(indptr[idx] - Kb.indptr[:-1], count[idx]) + np.arange(Kb.indptr[-1])
+    data = np.empty((int(indptr[-1]), 6, 6))
+    cols = np.empty(int(indptr[-1]), dtype=np.int64)
+    data[dest] = Kb.data
+    cols[dest] = idx[Kb.indices]
+    data[indptr[held]] = scale * np.eye(6)
+    cols[indptr[held]] = held
+    Kn = sp.bsr_matrix((data, cols, indptr), shape=(6 * n, 6 * n))
     bn = np.zeros(6 * n)
     bn.reshape(n, 6)[idx] = b.reshape(-1, 6)
     return Kn, bn
