@@ -1,7 +1,7 @@
 """Finite-neck against point-contact LPR: paired Sbar_SS - V_V^S paths on the same compacts.
 
     python -m benchmarks.bench_lpr_neck_paths [--quick | --tiny] [--out DIR] [--n N]
-                                              [--seeds K] [--until VV]
+                                              [--seeds K] [--until VV] [--resume]
 
 For each seed (full: 6) one green compact (``vs.pack`` in the 1.4 box, CV 0.24, 0.5% overlap,
 RVE [0.3, 1.1]^3, as benchmarks/bench_lpr_paths.py) and the same compact with agglomerate voids
@@ -18,7 +18,8 @@ run, 146-604 steps), so 5,000 (~2.5x per step) is about an hour and a half of on
 than this round's shared machine had beside the other runs. The agglomerated compacts of
 2,000 stop at the boundary rule (the compact's surface a mean radius from the RVE) at V_V^S
 0.935-0.95, so their 0.95 row has one seed. Results are written after every run (partial files
-are usable).
+are usable), and ``--resume`` continues a stopped call in the same folder: the runs it finished
+are read back (their curves and times), the others are run.
 
 Measured (results/lpr_neck_paths.csv, 2026-12-19, 6 seeds of 2,000 requested spheres): the
 neck - point difference of Sbar_SS is at most 5e-6 in magnitude at V_V^S 0.70-0.85 plain and
@@ -63,7 +64,7 @@ def _path(c, law, until):
     return vv, sss, time.perf_counter() - t0, run.last.step, run.status
 
 
-def run(ctx: Run, n=None, n_seeds=None, until=None) -> list[dict]:
+def run(ctx: Run, n=None, n_seeds=None, until=None, resume=False) -> list[dict]:
     """The benchmark (module docstring)."""
     import voxsinter as vs
     from voxsinter.core.results import ResultsTable
@@ -72,31 +73,38 @@ def run(ctx: Run, n=None, n_seeds=None, until=None) -> list[dict]:
     until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
     seeds = tuple(range(1, (n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)) + 1))
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
-    curves, table, timing = [], [], []
+    curves, timing = _finished(ctx) if resume else ([], [])
+    table: list[dict] = []
     for seed in seeds:
-        c = _pack(n, seed)
-        for kind, comp in (("plain", c), ("agglomerated", _agglomerated(c, seed))):
+        c = None
+        for kind in ("plain", "agglomerated"):
             for law in LAWS:
-                vv, sss, sec, steps, status = _path(comp, law, until)
-                print(
-                    f"{kind} seed {seed} {law}: {steps} steps, {sec:.0f} s, {status}, "
-                    f"V_V^S {vv[-1]:.4f}",
-                    flush=True,
-                )
-                timing.append(
-                    dict(
-                        name=f"{kind} seed {seed} {law}: seconds",
-                        value=sec,
-                        unit="s",
-                        steps=steps,
-                        status=status,
-                        n=comp.n,
+                name = f"{kind} seed {seed} {law}: seconds"
+                done = [t for t in timing if t["name"] == name]
+                if done:
+                    pts = [
+                        q for q in curves if (q["kind"], q["seed"], q["law"]) == (kind, seed, law)
+                    ]
+                    vv = np.array([q["vv"] for q in pts])
+                    sss = np.array([q["sss"] for q in pts])
+                    print(f"{kind} seed {seed} {law}: kept from the earlier run", flush=True)
+                else:
+                    if c is None:
+                        c = _pack(n, seed)
+                    comp = c if kind == "plain" else _agglomerated(c, seed)
+                    vv, sss, sec, steps, status = _path(comp, law, until)
+                    print(
+                        f"{kind} seed {seed} {law}: {steps} steps, {sec:.0f} s, {status}, "
+                        f"V_V^S {vv[-1]:.4f}",
+                        flush=True,
                     )
-                )
-                curves += [
-                    dict(kind=kind, seed=seed, law=law, vv=a, sss=b)
-                    for a, b in zip(vv, sss, strict=True)
-                ]
+                    timing.append(
+                        dict(name=name, value=sec, unit="s", steps=steps, status=status, n=comp.n)
+                    )
+                    curves += [
+                        dict(kind=kind, seed=seed, law=law, vv=a, sss=b)
+                        for a, b in zip(vv, sss, strict=True)
+                    ]
                 mono = np.maximum.accumulate(vv)
                 for g in grid[grid <= vv.max() + 1e-9]:
                     table.append(
@@ -114,6 +122,28 @@ def run(ctx: Run, n=None, n_seeds=None, until=None) -> list[dict]:
             _write(curves, ctx.file("csv", "curves"))
     _figure(curves, grid, ctx.file("png"))
     return rows
+
+
+def _finished(ctx: Run):
+    """The paths and timing rows of an earlier, possibly stopped, run in the same folder."""
+    try:
+        with open(ctx.file("csv", "curves"), newline="") as fh:
+            curves = [
+                dict(r, seed=int(r["seed"]), vv=float(r["vv"]), sss=float(r["sss"]))
+                for r in csv.DictReader(fh)
+            ]
+        with open(ctx.file("csv"), newline="") as fh:
+            timing = [
+                dict(r, value=float(r["value"]), steps=int(r["steps"]), n=int(r["n"]))
+                for r in csv.DictReader(fh)
+                if r["name"].endswith(": seconds")
+            ]
+    except FileNotFoundError:
+        return [], []
+    for t in timing:
+        for k in ("std", "se", "t"):
+            t.pop(k, None)
+    return curves, timing
 
 
 def _summary(table, timing, ResultsTable, vs):
@@ -190,9 +220,15 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=None, help="requested spheres per compact")
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds")
     ap.add_argument("--until", type=float, default=None, help="final V_V^S")
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the runs an earlier call finished in the same folder; run only the others",
+    )
     args = ap.parse_args(argv)
     headless()
-    run(context(args, __file__), n=args.n, n_seeds=args.seeds, until=args.until)
+    run(context(args, __file__), n=args.n, n_seeds=args.seeds, until=args.until,
+        resume=args.resume)  # fmt: skip
     return 0
 
 
