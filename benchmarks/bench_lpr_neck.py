@@ -24,16 +24,20 @@ reused by a later call with the same sizes and steps (so a stopped benchmark con
 lpr_neck.csv, lpr_neck.png, lpr_neck_runs.jsonl and lpr_neck.log (every step).
 
 Measured (results/lpr_neck.csv; one thread per run on the shared 2-core machine): median s/step
-point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 1.44; 29,247: 22.1 / 25.4 /
-3.88; 98,351: 252 / 224 / 13.3 (12 steps; mean 16.5 s; 18 iterations, 9-46; AMG-CG 16.9x neck
-PARDISO: target 5x pass; target 15 s: pass in the median, not in the mean). Peak RSS at 98,351:
+point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 0.84; 29,247: 22.1 / 25.4 /
+2.91; 98,351: 252 / 224 / 14.4 (12 steps; mean 14.6 s; 15 iterations, 9-26; AMG-CG 15.5x neck
+PARDISO: target 5x pass; target 15 s: pass, in the median and the mean). Peak RSS at 98,351:
 5.6 / 5.6 / 1.7 GB (target 8 GB: pass). The PARDISO columns are from 2026-12-19 (load 2-4),
-carried by ``--only neck:amg`` into the AMG-CG rerun of 2026-12-20 (load 3-4 at 10,000 and
-30,000, about 2 at 98,351). results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50
---long-max-move 0.05 --out DIR`` stopped after 18 steps and summarised with ``--summary-only``
-(load 3-4): median 41.7 s a step, 29 iterations (13-64), 3 hierarchy builds, V_V^S 0.5986 to
-0.6080; its projection to 0.95 (639 steps, 8.7 h at that load) rests on 18 steps of a noisy
-(qmc) V_V^S.
+carried by ``--only neck:amg --long 12`` into the AMG-CG rerun of 2026-12-20 (the joining-particle
+start and the numba assembly; load about 2). The round before, AMG-CG took 1.44 / 3.88 / 13.3 s
+(mean 16.5 s, 18 iterations, 9-46).
+
+results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50 --long-max-move 0.05
+--out DIR`` (2026-12-20, load about 2, with the joining-particle start and
+the numba assembly): median 17.9 s a step (contacts + assembly + solve), 18 iterations (12-36), 6
+hierarchy builds, mean whole step 22.3 s, peak RSS 2.1 GB, V_V^S 0.5986 to 0.6248; its
+projection to 0.95 (639 steps, 4.0 h) rests on 50 steps of a noisy (qmc) V_V^S. (The round
+before: 18 steps, 41.7 s, projected 8.7 h at load 3-4.)
 """
 
 from __future__ import annotations
@@ -200,6 +204,9 @@ def _child(n, law, solver, steps, log, max_move=0.01):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+_CARRIED = "carried from the earlier run"
+
+
 def _carried(path, configs) -> dict:
     """Rows of the configurations not run this time, from the CSV of an earlier run, by
     (n, law, solver); each keeps its values and says where it came from."""
@@ -213,7 +220,8 @@ def _carried(path, configs) -> dict:
             size = int(r["name"].rsplit("_n", 1)[1])
             r = {k: v for k, v in r.items() if v != ""}
             r["value"] = float(r["value"]) if r["unit"] != "" else r["value"]
-            r["note"] = (r.get("note", "") + "; carried from the earlier run").lstrip("; ")
+            kept = [x for x in r.get("note", "").split("; ") if x and x != _CARRIED]
+            r["note"] = "; ".join([*kept, _CARRIED])
             out.setdefault((size, r["law"], r["solver"]), []).append(r)
     return out
 
