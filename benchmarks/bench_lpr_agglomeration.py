@@ -2,6 +2,7 @@
 
     python -m benchmarks.bench_lpr_agglomeration [--quick | --tiny] [--out DIR] [--voids K,K,..]
                                                  [--seeds S] [--first-seed S0] [--until VV]
+                                                 [--resume]
 
 Why: the 14,301-in-RVE compacts of benchmarks/bench_lpr_neck_rve.py (25 voids of radius 0.08 in
 the 1.4 box, spheres half the size of the 5,000-sphere ones) departed from isotropic sintering
@@ -19,7 +20,9 @@ exact measures; as item 6) from green to ``--until`` (0.95), and the isotropic p
 compact. Rows: per void count the paired departure Sbar_SS(LPR) - Sbar_SS(iso) at V_V^S 0.70,
 0.75, ... (mean over seeds, seed-to-seed std, t; ``vs.paired_differences``), and over every run
 the correlation of the departure at 0.80 with the deficit (Pearson r and its two-sided p).
-Results are written after every run. Full: 6 seeds from 1; quick: 400 spheres, 2 seeds to 0.75;
+Results are written after every run; ``--resume`` keeps the runs an earlier call left in the
+folder (so two calls over different seeds, their CSVs concatenated, can be summarised together
+by a third with ``--resume``). Full: 6 seeds from 1; quick: 400 spheres, 2 seeds to 0.75;
 tiny: 150 spheres to 0.70. Writes lpr_agglomeration.csv, lpr_agglomeration_runs.csv (per run),
 lpr_agglomeration_curves.csv and lpr_agglomeration.png (departure against deficit).
 """
@@ -59,7 +62,7 @@ def _lpr(c, until):
     return vv, sss, time.perf_counter() - t0, run.last.step, run.status
 
 
-def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[dict]:
+def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=False) -> list[dict]:
     """The benchmark (module docstring)."""
     import voxsinter as vs
 
@@ -68,15 +71,34 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[d
     k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
     seeds = tuple(range(first_seed, first_seed + k))
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
-    runs, table, curves = [], [], []
+    runs, curves = _finished(ctx) if resume else ([], [])
+    table: list[dict] = []
     for seed in seeds:
-        c = _pack(n, seed)
-        green_vv = vs.sphere_measures(c, method="exact").vv
+        c = green_vv = None
         for nv in voids:
-            a = vs.agglomerate(c, n_voids=nv, void_radius=VOID_RADIUS, rng=100 + seed)
-            deficit = green_vv - vs.sphere_measures(a, method="exact").vv
-            vv, sss, sec, steps, status = _lpr(a, until)
-            iv, isss = _iso_path(a, until)
+            old = [r for r in runs if (r["seed"], r["voids"]) == (seed, nv)]
+            if old:
+                mine = [q for q in curves if (q["seed"], q["voids"]) == (seed, nv)]
+                vv, sss = (
+                    np.array([q[k] for q in mine if q["model"] == "lpr"]) for k in ("vv", "sss")
+                )
+                iv, isss = (
+                    np.array([q[k] for q in mine if q["model"] == "isotropic"])
+                    for k in ("vv", "sss")
+                )
+                runs.remove(old[0])
+                deficit, steps, status, sec = (
+                    old[0][k] for k in ("deficit", "steps", "status", "seconds")
+                )
+                curves = [q for q in curves if (q["seed"], q["voids"]) != (seed, nv)]
+            else:
+                if c is None:
+                    c = _pack(n, seed)
+                    green_vv = vs.sphere_measures(c, method="exact").vv
+                a = vs.agglomerate(c, n_voids=nv, void_radius=VOID_RADIUS, rng=100 + seed)
+                deficit = green_vv - vs.sphere_measures(a, method="exact").vv
+                vv, sss, sec, steps, status = _lpr(a, until)
+                iv, isss = _iso_path(a, until)
             mono = np.maximum.accumulate(vv)
             dep = {}
             for g in grid[grid <= vv.max() + 1e-9]:
@@ -93,11 +115,12 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[d
                             sss=val,
                         )
                     )
+            spheres = old[0]["spheres"] if old else a.n
             runs.append(
                 dict(
                     seed=seed,
                     voids=nv,
-                    spheres=a.n,
+                    spheres=spheres,
                     deficit=deficit,
                     steps=steps,
                     status=status,
@@ -111,7 +134,7 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[d
                 dict(seed=seed, voids=nv, model="isotropic", vv=x, sss=y) for x, y in zip(iv, isss)
             ]
             print(
-                f"seed {seed} voids {nv}: {a.n} spheres, deficit {deficit:.4f}, {steps} steps, "
+                f"seed {seed} voids {nv}: {spheres} spheres, deficit {deficit:.4f}, {steps} steps, "
                 f"{sec:.0f} s, {status}; departure "
                 + " ".join(f"{g:.2f} {d:+.4f}" for g, d in dep.items()),
                 flush=True,
@@ -122,6 +145,28 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None) -> list[d
             _write(curves, ctx.file("csv", "curves"))
     _figure(runs, ctx.file("png"))
     return rows
+
+
+def _finished(ctx: Run):
+    """The runs and curves of an earlier call in the same folder (``--resume``)."""
+    try:
+        with open(ctx.file("csv", "runs"), newline="") as fh:
+            runs = [
+                {k: (v if k == "status" else float(v)) for k, v in r.items() if v != ""}
+                for r in csv.DictReader(fh)
+            ]
+        with open(ctx.file("csv", "curves"), newline="") as fh:
+            curves = [
+                dict(r, seed=int(r["seed"]), voids=int(r["voids"]), vv=float(r["vv"]),
+                     sss=float(r["sss"]))
+                for r in csv.DictReader(fh)
+            ]  # fmt: skip
+    except FileNotFoundError:
+        return [], []
+    for r in runs:
+        for k in ("seed", "voids", "spheres", "steps"):
+            r[k] = int(r[k])
+    return runs, curves
 
 
 def _summary(runs, table, voids):
@@ -222,6 +267,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds")
     ap.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
     ap.add_argument("--until", type=float, default=None, help="final V_V^S")
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the runs an earlier call finished in the same folder (their runs and curves "
+        "CSVs, which may be the concatenation of several calls'); run only the others",
+    )
     args = ap.parse_args(argv)
     voids = tuple(int(v) for v in args.voids.split(","))
     headless()
@@ -231,6 +282,7 @@ def main(argv=None) -> int:
         n_seeds=args.seeds,
         first_seed=args.first_seed,
         until=args.until,
+        resume=args.resume,
     )
     return 0
 
