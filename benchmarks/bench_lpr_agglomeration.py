@@ -31,35 +31,15 @@ from __future__ import annotations
 
 import csv
 import sys
-import time
 
 import numpy as np
 
-from ._common import Run, context, headless, parser
+from ._common import Run, context, headless, parser, write_csv
+from .bench_lpr_neck_paths import _path
 from .bench_lpr_paths import _iso_path, _pack
 
-MU_N, MU_T, MAX_MOVE, VOID_RADIUS = 0.1, 0.01, 0.05, 0.08
+VOID_RADIUS = 0.08
 AT = 0.80  # the V_V^S of the deficit-departure correlation
-
-
-def _lpr(c, until):
-    import voxsinter as vs
-
-    t0 = time.perf_counter()
-    run = vs.sinter_lpr(
-        c,
-        mu_n=MU_N,
-        mu_t=MU_T,
-        contact_law="point",
-        solver="direct",
-        until_vv=until,
-        max_move=MAX_MOVE,
-        vv_method="exact",
-        rng=0,
-    )
-    vv = np.array([s.vv for s in run.states])
-    sss = np.array([s.measures.sss for s in run.states])
-    return vv, sss, time.perf_counter() - t0, run.last.step, run.status
 
 
 def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=False) -> list[dict]:
@@ -97,7 +77,7 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
                     green_vv = vs.sphere_measures(c, method="exact").vv
                 a = vs.agglomerate(c, n_voids=nv, void_radius=VOID_RADIUS, rng=100 + seed)
                 deficit = green_vv - vs.sphere_measures(a, method="exact").vv
-                vv, sss, sec, steps, status = _lpr(a, until)
+                vv, sss, sec, steps, status = _path(a, "point", until)  # the reference law, direct
                 iv, isss = _iso_path(a, until)
             mono = np.maximum.accumulate(vv)
             dep = {}
@@ -140,9 +120,9 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
                 flush=True,
             )
             rows = _summary(runs, table, voids)
-            _write(rows, ctx.file("csv"))
-            _write(runs, ctx.file("csv", "runs"))
-            _write(curves, ctx.file("csv", "curves"))
+            write_csv(ctx.file("csv"), rows)
+            write_csv(ctx.file("csv", "runs"), runs)
+            write_csv(ctx.file("csv", "curves"), curves)
     _figure(runs, ctx.file("png"))
     return rows
 
@@ -225,16 +205,6 @@ def _summary(runs, table, voids):
             )
         )
     return rows
-
-
-def _write(rows, path):
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
 
 
 def _figure(runs, path):

@@ -49,7 +49,7 @@ import subprocess
 import sys
 import time
 
-from ._common import Run, context, headless, parser
+from ._common import Run, context, headless, parser, write_csv
 
 THREADS = dict(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 CONFIGS = (("point", "pardiso"), ("neck", "pardiso"), ("neck", "amg"))
@@ -377,19 +377,9 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
                     passed=bool(a["step"] < 15.0),
                 )
             )
-    _write(rows, ctx.file("csv"))
+    write_csv(ctx.file("csv"), rows)
     _figure(results, ctx.file("png"))
     return rows
-
-
-def _write(rows, path):
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
 
 
 def _figure(results, path):

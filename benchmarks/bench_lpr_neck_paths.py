@@ -37,7 +37,7 @@ import time
 
 import numpy as np
 
-from ._common import Run, context, headless, parser
+from ._common import Run, context, headless, parser, write_csv
 from .bench_lpr_paths import _agglomerated, _pack
 
 MU_N, MU_T, MAX_MOVE = 0.1, 0.01, 0.05
@@ -118,8 +118,8 @@ def run(ctx: Run, n=None, n_seeds=None, until=None, resume=False) -> list[dict]:
                         )
                     )
             rows = _summary(table, timing, ResultsTable, vs)
-            _write(rows, ctx.file("csv"))
-            _write(curves, ctx.file("csv", "curves"))
+            write_csv(ctx.file("csv"), rows)
+            write_csv(ctx.file("csv", "curves"), curves)
     _figure(curves, grid, ctx.file("png"))
     return rows
 
@@ -172,16 +172,6 @@ def _summary(table, timing, ResultsTable, vs):
             )
         )
     return rows
-
-
-def _write(rows, path):
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
 
 
 def _figure(curves, grid, path):
