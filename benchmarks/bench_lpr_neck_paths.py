@@ -1,7 +1,8 @@
 """Finite-neck against point-contact LPR: paired Sbar_SS - V_V^S paths on the same compacts.
 
     python -m benchmarks.bench_lpr_neck_paths [--quick | --tiny] [--out DIR] [--n N]
-                                              [--seeds K] [--until VV] [--resume]
+                                              [--seeds K] [--first-seed S] [--until VV]
+                                              [--resume]
 
 For each seed (full: 6) one green compact (``vs.pack`` in the 1.4 box, CV 0.24, 0.5% overlap,
 RVE [0.3, 1.1]^3, as benchmarks/bench_lpr_paths.py) and the same compact with agglomerate voids
@@ -19,7 +20,9 @@ than this round's shared machine had beside the other runs. The agglomerated com
 2,000 stop at the boundary rule (the compact's surface a mean radius from the RVE) at V_V^S
 0.935-0.95, so their 0.95 row has one seed. Results are written after every run (partial files
 are usable), and ``--resume`` continues a stopped call in the same folder: the runs it finished
-are read back (their curves and times), the others are run.
+are read back (their curves and times), the others are run; calls over different seeds
+(``--first-seed``), their CSVs concatenated into one folder, are summarised by a call there with
+``--resume``.
 
 Measured (results/lpr_neck_paths.csv, 2026-12-19, 6 seeds of 2,000 requested spheres): the
 neck - point difference of Sbar_SS is at most 5e-6 in magnitude at V_V^S 0.70-0.85 plain and
@@ -64,14 +67,15 @@ def _path(c, law, until):
     return vv, sss, time.perf_counter() - t0, run.last.step, run.status
 
 
-def run(ctx: Run, n=None, n_seeds=None, until=None, resume=False) -> list[dict]:
+def run(ctx: Run, n=None, n_seeds=None, until=None, resume=False, first_seed=1) -> list[dict]:
     """The benchmark (module docstring)."""
     import voxsinter as vs
     from voxsinter.core.results import ResultsTable
 
     n = n or (150 if ctx.tiny else (400 if ctx.quick else 2000))
     until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
-    seeds = tuple(range(1, (n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)) + 1))
+    k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
+    seeds = tuple(range(first_seed, first_seed + k))
     grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
     curves, timing = _finished(ctx) if resume else ([], [])
     table: list[dict] = []
@@ -209,6 +213,7 @@ def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--n", type=int, default=None, help="requested spheres per compact")
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds")
+    ap.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
     ap.add_argument("--until", type=float, default=None, help="final V_V^S")
     ap.add_argument(
         "--resume",
@@ -218,7 +223,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     headless()
     run(context(args, __file__), n=args.n, n_seeds=args.seeds, until=args.until,
-        resume=args.resume)  # fmt: skip
+        resume=args.resume, first_seed=args.first_seed)  # fmt: skip
     return 0
 
 
