@@ -44,7 +44,7 @@ import sys
 import numpy as np
 
 from ._common import Run, context, headless, parser, write_csv
-from .bench_lpr_neck_paths import _path
+from .bench_lpr_neck_paths import _path, plan
 from .bench_lpr_paths import _iso_path, _pack
 
 VOID_RADIUS = 0.08
@@ -56,10 +56,7 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
     import voxsinter as vs
 
     n = 150 if ctx.tiny else (400 if ctx.quick else 5000)
-    until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
-    k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
-    seeds = tuple(range(first_seed, first_seed + k))
-    grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
+    until, seeds, grid = plan(ctx, n_seeds, first_seed, until)
     runs, curves = _finished(ctx) if resume else ([], [])
     table: list[dict] = []
     for seed in seeds:

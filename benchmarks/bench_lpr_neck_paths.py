@@ -47,6 +47,15 @@ MU_N, MU_T, MAX_MOVE = 0.1, 0.01, 0.05
 LAWS = ("point", "neck")
 
 
+def plan(ctx: Run, n_seeds, first_seed, until):
+    """(until, seeds, grid) of a paths benchmark: the final V_V^S (full 0.95, quick 0.75, tiny
+    0.70), the seeds (full 6, else 2, from ``first_seed``) and the V_V^S grid 0.70, 0.75, ..."""
+    until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
+    k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
+    seeds = tuple(range(first_seed, first_seed + k))
+    return until, seeds, np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
+
+
 def _path(c, law, until):
     import voxsinter as vs
 
@@ -73,10 +82,7 @@ def run(ctx: Run, n=None, n_seeds=None, until=None, resume=False, first_seed=1) 
     from voxsinter.core.results import ResultsTable
 
     n = n or (150 if ctx.tiny else (400 if ctx.quick else 2000))
-    until = until or (0.70 if ctx.tiny else (0.75 if ctx.quick else 0.95))
-    k = n_seeds or (2 if (ctx.quick or ctx.tiny) else 6)
-    seeds = tuple(range(first_seed, first_seed + k))
-    grid = np.round(np.arange(0.70, until + 1e-9, 0.05), 2)
+    until, seeds, grid = plan(ctx, n_seeds, first_seed, until)
     curves, timing = _finished(ctx) if resume else ([], [])
     table: list[dict] = []
     for seed in seeds:
