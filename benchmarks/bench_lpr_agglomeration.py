@@ -30,7 +30,7 @@ Measured (results/lpr_agglomeration.csv, 2026-12-20: ``--voids 10``, seeds 1-3 a
 calls, one core each, summarised by a third with ``--resume``): green deficit 0.022 on average
 (s 0.016, 0.004-0.048), the 14,301-sphere compacts' 0.022. Paired departure -0.0010 (0.70),
 -0.0037 (0.80), -0.0113 (0.90), -0.0130 (0.95), t -0.9 to -1.4: not distinguishable from zero,
-and a fifth to two fifths of item 6's (25 voids: -0.008, -0.020, -0.029). Against the two
+and an eighth to two fifths of item 6's (25 voids: -0.008, -0.020, -0.029). Against the two
 14,301-sphere realizations, Welch t 1.0-1.7 (p 0.15-0.45) at 0.70-0.85 and 2.4 (p 0.05) at 0.90.
 Per seed the departure at 0.80 goes with the deficit (r -0.54, p 0.27, 6 runs; the most
 agglomerated seed, 0.048, departs most, -0.013). Each run took 274-463 s.
