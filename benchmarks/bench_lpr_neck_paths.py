@@ -30,6 +30,11 @@ neck - point difference of Sbar_SS is at most 5e-6 in magnitude at V_V^S 0.70-0.
 below the LPR - isotropic difference of the same kind of compacts (-0.02 to -0.03
 agglomerated). Writes lpr_neck_paths.csv (the paired table and the run times),
 lpr_neck_paths_curves.csv (every path) and lpr_neck_paths.png.
+
+At 5,000 spheres (``--n 5000``; results/lpr_neck_paths_n5000*.csv and .png, 2026-12-20, seeds 1-3
+in three calls summarised with ``--resume``, 237-713 s a run at load 2-4): at most 1.3e-4 plain
+(-1.25e-4 at 0.95, t -2.5) and 1.05e-3 agglomerated (-1.05e-3 at 0.90, t -2.3; every run
+reaches 0.95 with this RVE).
 """
 
 from __future__ import annotations
