@@ -118,8 +118,11 @@ def contact_blocks(
     """
     e = np.ascontiguousarray(normal, dtype=np.float64)
     m = len(e)
-    zeros, ones = np.zeros(m), np.ones((m, 6))
-    ct, cr = (zeros, zeros) if neck is None else neck
+    ct, cr = (np.zeros(m), np.zeros(m)) if neck is None else neck
+    if scale_i is None or scale_j is None:
+        ones = np.ones((m, 6))
+        scale_i = ones if scale_i is None else scale_i
+        scale_j = ones if scale_j is None else scale_j
     return contact_blocks_kernel(
         e,
         np.ascontiguousarray(d_ij, dtype=np.float64),
@@ -129,8 +132,8 @@ def contact_blocks(
         float(mu_t),
         np.ascontiguousarray(ct, dtype=np.float64),
         np.ascontiguousarray(cr, dtype=np.float64),
-        ones if scale_i is None else np.ascontiguousarray(scale_i, dtype=np.float64),
-        ones if scale_j is None else np.ascontiguousarray(scale_j, dtype=np.float64),
+        np.ascontiguousarray(scale_i, dtype=np.float64),
+        np.ascontiguousarray(scale_j, dtype=np.float64),
     )
 
 

@@ -161,9 +161,10 @@ def patch_start(K: sp.csr_matrix, b: np.ndarray, x: np.ndarray, moving: np.ndarr
     sub = K[rows]
     patch = np.union1d(joined, sub.indices // 6)
     idx = (6 * patch[:, None] + np.arange(6)).ravel()
-    r = b[idx] - K[idx] @ x
+    K_rows = K[idx]
+    r = b[idx] - K_rows @ x
     try:
-        dx = spla.splu(K[idx][:, idx].tocsc()).solve(r)
+        dx = spla.splu(K_rows[:, idx].tocsc()).solve(r)
     except RuntimeError:  # singular patch (cannot happen for an SPD K): keep the start
         return x
     if not np.all(np.isfinite(dx)):
