@@ -46,8 +46,7 @@ import numpy as np
 
 from ._common import Run, context, headless, parser, print_rows
 
-BOX = 1.4
-RVE = np.array([[0.2, 0.2, 0.2], [1.2, 1.2, 1.2]])
+BOX = 1.4  # the default box; the RVE is the unit cube at its centre (``_rve``)
 IN_RVE = 14_301
 SAF_RANGE = (0.6, 1.0)
 PLANES = 4
@@ -55,12 +54,20 @@ RH = 12
 TARGETS = (0.75, 0.85, 0.90, 0.95)
 
 
-def _sizes(ctx: Run) -> dict:
+def _rve(box: float) -> np.ndarray:
+    """The RVE, a unit cube at the centre of the ``box``: a margin of (box - 1) / 2 a side."""
+    m = 0.5 * (box - 1.0)
+    return np.array([[m, m, m], [m + 1.0, m + 1.0, m + 1.0]])
+
+
+def _sizes(ctx: Run, box: float) -> dict:
+    # the number in the box scales with its volume, so the RVE holds as many in any box
+    scale = (box / BOX) ** 3
     if ctx.tiny:
-        return dict(n=800, until=0.75)
+        return dict(n=round(800 * scale), until=0.75)
     if ctx.quick:
-        return dict(n=3000, until=0.85)
-    return dict(n=round(IN_RVE * BOX**3 / float(np.prod(RVE[1] - RVE[0]))), until=0.95)
+        return dict(n=round(3000 * scale), until=0.85)
+    return dict(n=round(IN_RVE * box**3), until=0.95)
 
 
 def _maps(states, vvs):
@@ -88,22 +95,34 @@ def _load_compact(path: Path):
         return vs.Compact(d["centers"], d["radii"], box=d["box"], rve=d["rve"])
 
 
-def run(ctx: Run, work: str | None = None, seed: int = 1, until: float | None = None) -> list[dict]:
-    """The benchmark (module docstring) for one realization, ``seed``; ``until``: stop the LPR
-    run at this V_V^S instead (a resumed run already past it stops at once)."""
+def run(
+    ctx: Run,
+    work: str | None = None,
+    seed: int = 1,
+    until: float | None = None,
+    box: float = BOX,
+) -> list[dict]:
+    """The benchmark (module docstring) for one realization, ``seed``, in the cube of side
+    ``box`` (RVE: the unit cube at its centre); ``until``: stop the LPR run at this V_V^S instead
+    (a resumed run already past it stops at once)."""
     import voxsinter as vs
 
-    z = _sizes(ctx)
+    z = _sizes(ctx, box)
     if until is not None:
         z["until"] = until
     work = Path(work or "lpr-neck-rve")
     work.mkdir(parents=True, exist_ok=True)
-    tag = f"seed{seed}"
+    tag = f"seed{seed}" if box == BOX else f"box{box:g}seed{seed}"
+    rve = _rve(box)
     t0 = time.perf_counter()
-    green = vs.pack(z["n"], box=BOX, cv=0.24, mean_overlap=0.005, rng=seed).replace(rve=RVE)
-    green = vs.agglomerate(green, n_voids=25, void_radius=0.08, rng=100 + seed)
-    in_rve = int(np.sum(np.all((green.centers >= RVE[0]) & (green.centers <= RVE[1]), axis=1)))
+    green = vs.pack(z["n"], box=box, cv=0.24, mean_overlap=0.005, rng=seed).replace(rve=rve)
+    # as many voids per unit volume in any box
+    voids = round(25 * (box / BOX) ** 3)
+    green = vs.agglomerate(green, n_voids=voids, void_radius=0.08, rng=100 + seed)
+    in_rve = int(np.sum(np.all((green.centers >= rve[0]) & (green.centers <= rve[1]), axis=1)))
     rows = [
+        dict(name=f"{tag}: box", value=box, unit="box"),
+        dict(name=f"{tag}: agglomerate voids", value=voids, unit="voids"),
         dict(name=f"{tag}: spheres in the box", value=green.n, unit="spheres"),
         dict(name=f"{tag}: sphere centres in the RVE", value=in_rve, unit="spheres"),
         dict(name=f"{tag}: mean radius", value=float(np.mean(green.radii)), unit="box"),
@@ -234,7 +253,7 @@ def summary(ctx: Run) -> list[dict]:
     grid = sorted(ref["mean"]) or [round(v, 2) for v in np.arange(0.65, 0.951, 0.05)]
     half = stats.t.ppf(0.975, 5) * np.sqrt(1 + 1 / 6)
     rows, seeds = [], {}
-    for f in sorted(ctx.out.glob("lpr_neck_rve_seed*_paths.csv")):
+    for f in sorted(ctx.out.glob("lpr_neck_rve_*seed*_paths.csv")):
         tag = f.name.split("_")[3]
         paths: dict[str, list] = {}
         with open(f, newline="") as fh:
@@ -312,6 +331,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1, help="realization (packing rng; voids 100 + it)")
     ap.add_argument("--until", type=float, default=None, help="stop the LPR run at this V_V^S")
     ap.add_argument(
+        "--box",
+        type=float,
+        default=BOX,
+        help="side of the cube; the RVE is the unit cube at its centre",
+    )
+    ap.add_argument(
         "--summary",
         action="store_true",
         help="run nothing: every realization's departure beside the 5,000-sphere one",
@@ -321,7 +346,9 @@ def main(argv=None) -> int:
     if args.summary:
         summary(context(args, __file__))
         return 0
-    run(context(args, __file__), work=args.work, seed=args.seed, until=args.until)
+    if not args.box > 1.0:
+        ap.error(f"--box must be larger than the unit RVE, got {args.box}")
+    run(context(args, __file__), work=args.work, seed=args.seed, until=args.until, box=args.box)
     return 0
 
 
