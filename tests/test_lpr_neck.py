@@ -258,6 +258,22 @@ def test_patch_start_solves_the_joined_particles_exactly_and_never_worse():
     assert S.patch_start(K, b, x0, held) is x0
 
 
+def test_patch_start_puts_held_particles_at_zero():
+    """A particle held now (identity rows, b = 0) whose start is its last velocity starts at
+    zero, its exact value; the moving particles' starts are kept."""
+    import scipy.sparse as sp
+
+    n = 4
+    K = sp.identity(6 * n, format="csr") * 3.0
+    b = np.r_[np.ones(18), np.zeros(6)]  # particle 3 held: b = 0 on its rows
+    moving = np.array([True, True, True, False])
+    x0 = np.r_[np.full(18, 0.2), np.full(6, 0.7)]  # the held one moved in the step before
+    x1 = S.patch_start(K, b, x0, moving)
+    np.testing.assert_array_equal(x1[18:], 0.0)
+    np.testing.assert_array_equal(x1[:18], x0[:18])
+    np.testing.assert_array_equal(x0[18:], 0.7)  # the caller's start is not changed
+
+
 def test_cold_amg_step_starts_closer_than_zero(monkeypatch):
     """Without a warm start the AMG solve begins at the Galerkin contraction start, which on a
     real neck system is much closer to the solution than zero in the energy norm."""

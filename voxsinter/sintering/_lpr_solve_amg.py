@@ -66,6 +66,15 @@ _POST = ("block_gauss_seidel", {"sweep": "backward"})
 def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
     """A pyamg smoothed-aggregation hierarchy of K with near-null space B (6 columns).
 
+    Two departures from pyamg's defaults, both measured on the warm-started neck system of a
+    step near green at 98,351 particles (load about 3): the prolongators are smoothed by
+    Jacobi with the inverse 6 x 6 block diagonal (``weighting="block"``) instead of the scalar
+    diagonal, and B is used as given (``improve_candidates=None``: pyamg's default smooths it by
+    4 sweeps first, but B is already the rigid-body modes). The set-up took 12.9 s against
+    27.5 s, and CG met tol 1e-8 in 23 iterations where the default hierarchy stalled at a
+    residual of 1.5e-8 (26 iterations to 3e-8); on two later steps 12 and 8 iterations against
+    13 and 8, and with the hierarchy kept from the first, 12 and 10 against 12 and 15.
+
     pyamg estimates spectral radii from a start drawn from numpy's global random state; it is
     seeded here (and restored afterwards), so that the same K always gives the same hierarchy.
     """
@@ -81,7 +90,8 @@ def amg_hierarchy(K: sp.bsr_matrix, B: np.ndarray):
             coarse_solver="splu",
             max_coarse=600,
             strength=("symmetric", {"theta": 0.0}),
-            smooth=("jacobi", {"omega": 4.0 / 3.0}),
+            smooth=("jacobi", {"omega": 4.0 / 3.0, "weighting": "block"}),
+            improve_candidates=None,
             presmoother=_PRE,
             postsmoother=_POST,
         )
@@ -139,7 +149,8 @@ def patch_start(K: sp.csr_matrix, b: np.ndarray, x: np.ndarray, moving: np.ndarr
     against 9-18. Here the joined particles and their neighbours in K (the patch P) take
     x_P + K_PP^-1 (b - K x)_P, with the rest of the start kept: a block Gauss-Seidel step on P,
     so the residual on P becomes zero and the energy-norm error never grows. On that 98,351
-    system the start's residual fell to 2.4e-6 (4 particles in P).
+    system the start's residual fell to 2.4e-6 (4 particles in P). Held particles (identity
+    rows, b = 0, no coupling) start at zero, their exact velocity.
 
     Parameters
     ----------
@@ -151,10 +162,17 @@ def patch_start(K: sp.csr_matrix, b: np.ndarray, x: np.ndarray, moving: np.ndarr
 
     Returns
     -------
-    (6 n,) ndarray: ``x`` itself when no moving particle lacks a start, else a corrected copy.
+    (6 n,) ndarray: ``x`` itself when no moving particle lacks a start and no held one has one,
+    else a corrected copy (held particles at zero).
     """
+    moving = np.asarray(moving, dtype=bool)
     xb = x.reshape(-1, 6)
-    joined = np.flatnonzero(np.asarray(moving, dtype=bool) & ~np.any(xb != 0.0, axis=1))
+    started = np.any(xb != 0.0, axis=1)
+    if np.any(started & ~moving):
+        # a particle held now (it left the network, or anchors its cluster) starts at its last
+        # velocity; its rows are the identity with b = 0, so zero is its exact value
+        x = np.where(np.repeat(moving, 6), x, 0.0)
+    joined = np.flatnonzero(moving & ~started)
     if joined.size == 0:
         return x
     rows = (6 * joined[:, None] + np.arange(6)).ravel()
