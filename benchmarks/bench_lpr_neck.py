@@ -24,20 +24,21 @@ reused by a later call with the same sizes and steps (so a stopped benchmark con
 lpr_neck.csv, lpr_neck.png, lpr_neck_runs.jsonl and lpr_neck.log (every step).
 
 Measured (results/lpr_neck.csv; one thread per run on the shared 2-core machine): median s/step
-point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 0.84; 29,247: 22.1 / 25.4 /
-2.91; 98,351: 252 / 224 / 14.4 (12 steps; mean 14.6 s; 15 iterations, 9-26; AMG-CG 15.5x neck
-PARDISO: target 5x pass; target 15 s: pass, in the median and the mean). Peak RSS at 98,351:
-5.6 / 5.6 / 1.7 GB (target 8 GB: pass). The PARDISO columns are from 2026-12-19 (load 2-4),
-carried by ``--only neck:amg --long 12`` into the AMG-CG rerun of 2026-12-20 (the joining-particle
-start and the numba assembly; load about 2). The round before, AMG-CG took 1.44 / 3.88 / 13.3 s
-(mean 16.5 s, 18 iterations, 9-46).
+point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 1.21; 29,247: 22.1 / 25.4 /
+2.21; 98,351: 252 / 224 / 11.5 (12 steps; mean 12.0 s; 15 iterations, 9-23; AMG-CG 19.4x neck
+PARDISO: target 5x pass; target 15 s: pass). Peak RSS at 98,351: 5.6 / 5.6 / 1.7 GB (target
+8 GB: pass). The PARDISO columns are from 2026-12-19 (load 2-4), carried by ``--only neck:amg
+--long 12`` into the AMG-CG rerun of 2026-12-20 with the block-smoothed hierarchy (load about 3
+while the 9,590 run went, 2 after; at 9,590 the same six steps run in turn at one load took
+1.04-1.29 s of solve against 1.36-1.41 s for the hierarchy before). The run before (the same day,
+load about 2) took 0.84 / 2.91 / 14.4 s (mean 14.6 s, 15 iterations, 9-26).
 
 results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50 --long-max-move 0.05
---out DIR`` (2026-12-20, load about 2, with the joining-particle start and
-the numba assembly): median 17.9 s a step (contacts + assembly + solve), 18 iterations (12-36), 6
-hierarchy builds, mean whole step 22.3 s, peak RSS 2.1 GB, V_V^S 0.5986 to 0.6248; its
-projection to 0.95 (639 steps, 4.0 h) rests on 50 steps of a noisy (qmc) V_V^S. (The round
-before: 18 steps, 41.7 s, projected 8.7 h at load 3-4.)
+--out DIR`` (2026-12-20, load about 2, block-smoothed hierarchy): median 15.8 s a step
+(contacts + assembly + solve), 16 iterations (11-34), 6 hierarchy builds of 10.4-11.4 s, mean
+whole step 19.0 s, peak RSS 1.9 GB, V_V^S 0.5986 to 0.6248; its projection to 0.95 (639 steps,
+3.4 h) rests on 50 steps of a noisy (qmc) V_V^S. (Before, with pyamg's default smoothing: 17.9 s,
+18 iterations, builds of about 18 s, mean 22.3 s, 4.0 h; the round before that 41.7 s, 8.7 h.)
 """
 
 from __future__ import annotations

@@ -695,9 +695,11 @@ def _solve_amg(K, Kc, b, x, centers, length, cache, key, tol, vtol, maxiter, col
             cache.iters0 = max(its, 1)
         else:
             # a kept hierarchy costs iterations as the contacts change; a new one costs a
-            # set-up, about 2 first solves' worth of iterations (1.3 s against 11 x 0.11 s at
-            # 9,590 particles, 17 s against 13 x 0.7 s at 98,351): rebuild once the excess
-            # iterations since the build reach that, or one solve takes more than twice plus 5
+            # set-up, about 2 first solves' worth of iterations when this rule was set (1.3 s
+            # against 11 x 0.11 s at 9,590 particles, 17 s against 13 x 0.7 s at 98,351; with
+            # the block-smoothed prolongators about one, 8-13 s at 98,351, not re-tuned since):
+            # rebuild once the excess iterations since the build reach that, or one solve takes
+            # more than twice plus 5
             cache.excess += max(0, its - cache.iters0)
             if its > 2 * cache.iters0 + 5 or cache.excess > 2 * cache.iters0:
                 cache.ml = None  # stale hierarchy: rebuild on the next solve
