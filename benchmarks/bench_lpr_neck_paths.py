@@ -31,10 +31,11 @@ below the LPR - isotropic difference of the same kind of compacts (-0.02 to -0.0
 agglomerated). Writes lpr_neck_paths.csv (the paired table and the run times),
 lpr_neck_paths_curves.csv (every path) and lpr_neck_paths.png.
 
-At 5,000 spheres (``--n 5000``; results/lpr_neck_paths_n5000*.csv and .png, 2026-12-20, seeds 1-3
-in three calls summarised with ``--resume``, 237-713 s a run at load 2-4): at most 1.3e-4 plain
-(-1.25e-4 at 0.95, t -2.5) and 1.05e-3 agglomerated (-1.05e-3 at 0.90, t -2.3; every run
-reaches 0.95 with this RVE).
+At 5,000 spheres (``--n 5000``; results/lpr_neck_paths_n5000*.csv and .png, 2026-12-20, seeds 1-6
+in six calls, ``--first-seed S --seeds 1``, summarised with ``--resume``; 24 runs of 237-713 s
+at load 2-4): at most 5.3e-5 plain (|t| <= 1.3); agglomerated -1.1e-4 to -2.5e-4 at 0.70-0.85
+(|t| <= 1.7), -7.6e-4 at 0.90 (t -3.0, p 0.03: 2.6% of the LPR - isotropic departure there) and
+-1.9e-4 at 0.95; every run reaches 0.95 with this RVE.
 """
 
 from __future__ import annotations
