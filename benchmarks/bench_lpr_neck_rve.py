@@ -1,7 +1,7 @@
 """An agglomerated compact with 14,301 spheres in the RVE sintered by the finite-neck LPR law.
 
     python -m benchmarks.bench_lpr_neck_rve [--quick | --tiny] [--out DIR] [--work DIR]
-                                            [--seed S] [--until VV] [--summary]
+                                            [--seed S] [--until VV] [--box B] [--summary]
 
 The reference asked for about 10,000 spheres in the RVE for agglomerated compacts; with the room
 LPR needs around the RVE that is tens of thousands of particles, hours per realization with the
@@ -24,7 +24,9 @@ void_radius=0.08, rng=100 + S)`` (voids of about 3.7 mean radii), then
 The compact shrinks by about 17% on the way to 0.95, and the RVE's margin of 0.2 in the 1.4 box
 does not last: realization 1 stopped by the boundary rule (the outer surface within one mean
 radius of the RVE) at V_V^S 0.932, step 551 (2026-12-20). Reaching 0.95 with 14,301 spheres in the
-RVE needs a box of about 1.6 (some 58,000 spheres).
+RVE needs a box of about 1.6 (some 58,000 spheres): ``--box 1.6`` packs 14,301 x 1.6^3 = 58,577
+spheres in the 1.6 box, RVE [0.3, 1.3]^3 (the unit cube at the centre of any box), with 37 voids,
+as many per volume as 25 in the 1.4 box; its files are tagged ``box1.6seedS``.
 
 Every call ends with the summary (``--summary`` alone runs nothing else): every realization's
 Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere agglomerated departure of
