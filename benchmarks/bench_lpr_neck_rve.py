@@ -26,7 +26,7 @@ does not last: realization 1 stopped by the boundary rule (the outer surface wit
 radius of the RVE) at V_V^S 0.932, step 551 (2026-12-20). Reaching 0.95 with 14,301 spheres in the
 RVE needs a box of about 1.6 (some 58,000 spheres): ``--box 1.6`` packs 14,301 x 1.6^3 = 58,577
 spheres in the 1.6 box, RVE [0.3, 1.3]^3 (the unit cube at the centre of any box), with 37 voids,
-as many per volume as 25 in the 1.4 box; its files are tagged ``box1.6seedS``.
+as many per volume as 25 in the 1.4 box; its files are tagged ``box1p6seedS``.
 
 Every call ends with the summary (``--summary`` alone runs nothing else): every realization's
 Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere agglomerated departure of
@@ -114,7 +114,7 @@ def run(
         z["until"] = until
     work = Path(work or "lpr-neck-rve")
     work.mkdir(parents=True, exist_ok=True)
-    tag = f"seed{seed}" if box == BOX else f"box{box:g}seed{seed}"
+    tag = f"seed{seed}" if box == BOX else f"box{box:g}seed{seed}".replace(".", "p")
     rve = _rve(box)
     t0 = time.perf_counter()
     green = vs.pack(z["n"], box=box, cv=0.24, mean_overlap=0.005, rng=seed).replace(rve=rve)
