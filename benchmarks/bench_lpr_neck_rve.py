@@ -48,18 +48,12 @@ import numpy as np
 
 from ._common import Run, context, headless, parser, print_rows
 
-BOX = 1.4  # the default box; the RVE is the unit cube at its centre (``_rve``)
+BOX = 1.4  # the default box; the RVE is the Compact's default, the unit cube at its centre
 IN_RVE = 14_301
 SAF_RANGE = (0.6, 1.0)
 PLANES = 4
 RH = 12
 TARGETS = (0.75, 0.85, 0.90, 0.95)
-
-
-def _rve(box: float) -> np.ndarray:
-    """The RVE, a unit cube at the centre of the ``box``: a margin of (box - 1) / 2 a side."""
-    m = 0.5 * (box - 1.0)
-    return np.array([[m, m, m], [m + 1.0, m + 1.0, m + 1.0]])
 
 
 def _sizes(ctx: Run, box: float) -> dict:
@@ -115,9 +109,9 @@ def run(
     work = Path(work or "lpr-neck-rve")
     work.mkdir(parents=True, exist_ok=True)
     tag = f"seed{seed}" if box == BOX else f"box{box:g}seed{seed}".replace(".", "p")
-    rve = _rve(box)
     t0 = time.perf_counter()
-    green = vs.pack(z["n"], box=box, cv=0.24, mean_overlap=0.005, rng=seed).replace(rve=rve)
+    green = vs.pack(z["n"], box=box, cv=0.24, mean_overlap=0.005, rng=seed)
+    rve = green.rve  # the unit cube at the centre of the box
     # as many voids per unit volume in any box
     voids = round(25 * (box / BOX) ** 3)
     green = vs.agglomerate(green, n_voids=voids, void_radius=0.08, rng=100 + seed)
