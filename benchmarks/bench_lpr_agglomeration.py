@@ -1,8 +1,8 @@
 """LPR against isotropic sintering at a chosen degree of agglomeration (docs/model.md §11 item 6).
 
-    python -m benchmarks.bench_lpr_agglomeration [--quick | --tiny] [--out DIR] [--voids K,K,..]
-                                                 [--seeds S] [--first-seed S0] [--until VV]
-                                                 [--resume]
+    python -m benchmarks.bench_lpr_agglomeration [--quick | --tiny] [--out DIR]
+                                                 [--voids K[@RV],K[@RV],..] [--seeds S]
+                                                 [--first-seed S0] [--until VV] [--resume]
 
 Why: the 14,301-in-RVE compacts of benchmarks/bench_lpr_neck_rve.py (25 voids of radius 0.08 in
 the 1.4 box, spheres half the size of the 5,000-sphere ones) departed from isotropic sintering
@@ -12,14 +12,18 @@ removes the spheres it meets, so a hole is about r_v + R across and half-size sp
 smaller holes. This benchmark changes only the degree of agglomeration, on the 5,000-sphere
 compacts of item 6 (``vs.pack`` in the 1.4 box, CV 0.24, 0.5% overlap, RVE [0.3, 1.1]^3, as
 benchmarks/bench_lpr_paths.py): ``--voids`` voids of radius 0.08 (default 10, which gives about
-the 14,301-sphere compacts' deficit; 25 is item 6's recipe).
+the 14,301-sphere compacts' deficit; 25 is item 6's recipe). A recipe ``K@RV`` takes K voids of
+radius RV instead (``3@0.156``: holes of 4 mean radii, as in the 14,301-sphere compacts, at
+about the same deficit as 10 of 0.08, whose holes are 2 mean radii).
 
 Per seed and void count: the green V_V^S deficit (plain minus agglomerated, exact, in the RVE),
 one LPR run (the reference's point-contact law, PARDISO, mu_n = 0.1, mu_t = 0.01, max_move 0.05,
 exact measures; as item 6) from green to ``--until`` (0.95), and the isotropic path of the same
 compact. Rows: per void count the paired departure Sbar_SS(LPR) - Sbar_SS(iso) at V_V^S 0.70,
 0.75, ... (mean over seeds, seed-to-seed std, t; ``vs.paired_differences``), and over every run
-the correlation of the departure at 0.80 with the deficit (Pearson r and its two-sided p).
+the correlation of the departure at 0.80 with the deficit (Pearson r and its two-sided p); with
+two recipes or more, each one's departure paired by seed against the first recipe's (mean
+difference, std, t).
 Results are written after every run; ``--resume`` keeps the runs an earlier call left in the
 folder (so two calls over different seeds, their CSVs concatenated, can be summarised together
 by a third with ``--resume``). Full: 6 seeds from 1; quick: 400 spheres, 2 seeds to 0.75;
@@ -47,12 +51,33 @@ from ._common import Run, context, headless, parser, write_csv
 from .bench_lpr_neck_paths import _path, plan
 from .bench_lpr_paths import _iso_path, _pack
 
-VOID_RADIUS = 0.08
+VOID_RADIUS = 0.08  # of a recipe given as a count alone
 AT = 0.80  # the V_V^S of the deficit-departure correlation
 
 
-def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=False) -> list[dict]:
-    """The benchmark (module docstring)."""
+def recipe_name(nv: int, rv: float) -> str:
+    """The label of a void recipe: the count alone for radius 0.08 (the older files' form)."""
+    return str(nv) if rv == VOID_RADIUS else f"{nv}@{rv:g}"
+
+
+def parse_recipes(text: str) -> tuple[tuple[int, float], ...]:
+    """``"10,3@0.156"`` -> ((10, 0.08), (3, 0.156)); a clear ValueError on a bad entry."""
+    out = []
+    for part in text.split(","):
+        count, _, radius = part.strip().partition("@")
+        try:
+            nv, rv = int(count), float(radius) if radius else VOID_RADIUS
+        except ValueError:
+            raise ValueError(f"--voids: {part!r} is not K or K@RADIUS") from None
+        if nv < 0 or not 0.0 < rv < 1.0:
+            raise ValueError(f"--voids: {part!r} needs K >= 0 and 0 < RADIUS < 1")
+        out.append((nv, rv))
+    return tuple(out)
+
+
+def run(ctx: Run, voids=((10, VOID_RADIUS),), n_seeds=None, first_seed=1, until=None,
+        resume=False) -> list[dict]:  # fmt: skip
+    """The benchmark (module docstring); ``voids`` holds (count, radius) recipes."""
     import voxsinter as vs
 
     n = 150 if ctx.tiny else (400 if ctx.quick else 5000)
@@ -61,10 +86,11 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
     table: list[dict] = []
     for seed in seeds:
         c = green_vv = None
-        for nv in voids:
-            old = [r for r in runs if (r["seed"], r["voids"]) == (seed, nv)]
+        for nv, rv in voids:
+            name = recipe_name(nv, rv)
+            old = [r for r in runs if (r["seed"], r["voids"]) == (seed, name)]
             if old:
-                mine = [q for q in curves if (q["seed"], q["voids"]) == (seed, nv)]
+                mine = [q for q in curves if (q["seed"], q["voids"]) == (seed, name)]
                 vv, sss = (
                     np.array([q[k] for q in mine if q["model"] == "lpr"]) for k in ("vv", "sss")
                 )
@@ -76,12 +102,12 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
                 deficit, steps, status, sec = (
                     old[0][k] for k in ("deficit", "steps", "status", "seconds")
                 )
-                curves = [q for q in curves if (q["seed"], q["voids"]) != (seed, nv)]
+                curves = [q for q in curves if (q["seed"], q["voids"]) != (seed, name)]
             else:
                 if c is None:
                     c = _pack(n, seed)
                     green_vv = vs.sphere_measures(c, method="exact").vv
-                a = vs.agglomerate(c, n_voids=nv, void_radius=VOID_RADIUS, rng=100 + seed)
+                a = vs.agglomerate(c, n_voids=nv, void_radius=rv, rng=100 + seed)
                 deficit = green_vv - vs.sphere_measures(a, method="exact").vv
                 vv, sss, sec, steps, status = _path(a, "point", until)  # the reference law, direct
                 iv, isss = _iso_path(a, until)
@@ -95,8 +121,8 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
                         dict(
                             realization=seed,
                             variant=model,
-                            label=f"voids {nv} {g:.2f}",
-                            voids=nv,
+                            label=f"voids {name} {g:.2f}",
+                            voids=name,
                             target_vv=float(g),
                             sss=val,
                         )
@@ -105,7 +131,8 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
             runs.append(
                 dict(
                     seed=seed,
-                    voids=nv,
+                    voids=name,
+                    void_radius=rv,
                     spheres=spheres,
                     deficit=deficit,
                     steps=steps,
@@ -115,17 +142,20 @@ def run(ctx: Run, voids=(10,), n_seeds=None, first_seed=1, until=None, resume=Fa
                     **{f"departure_{g:.2f}": d for g, d in dep.items()},
                 )
             )
-            curves += [dict(seed=seed, voids=nv, model="lpr", vv=x, sss=y) for x, y in zip(vv, sss)]
             curves += [
-                dict(seed=seed, voids=nv, model="isotropic", vv=x, sss=y) for x, y in zip(iv, isss)
+                dict(seed=seed, voids=name, model="lpr", vv=x, sss=y) for x, y in zip(vv, sss)
+            ]
+            curves += [
+                dict(seed=seed, voids=name, model="isotropic", vv=x, sss=y)
+                for x, y in zip(iv, isss)
             ]
             print(
-                f"seed {seed} voids {nv}: {spheres} spheres, deficit {deficit:.4f}, {steps} steps, "
-                f"{sec:.0f} s, {status}; departure "
+                f"seed {seed} voids {name}: {spheres} spheres, deficit {deficit:.4f}, "
+                f"{steps} steps, {sec:.0f} s, {status}; departure "
                 + " ".join(f"{g:.2f} {d:+.4f}" for g, d in dep.items()),
                 flush=True,
             )
-            rows = _summary(runs, table, voids)
+            rows = _summary(runs, table, [recipe_name(*v) for v in voids])
             write_csv(ctx.file("csv"), rows)
             write_csv(ctx.file("csv", "runs"), runs)
             write_csv(ctx.file("csv", "curves"), curves)
@@ -138,31 +168,32 @@ def _finished(ctx: Run):
     try:
         with open(ctx.file("csv", "runs"), newline="") as fh:
             runs = [
-                {k: (v if k == "status" else float(v)) for k, v in r.items() if v != ""}
+                {k: (v if k in ("status", "voids") else float(v)) for k, v in r.items() if v != ""}
                 for r in csv.DictReader(fh)
             ]
         with open(ctx.file("csv", "curves"), newline="") as fh:
             curves = [
-                dict(r, seed=int(r["seed"]), voids=int(r["voids"]), vv=float(r["vv"]),
-                     sss=float(r["sss"]))
+                dict(r, seed=int(r["seed"]), vv=float(r["vv"]), sss=float(r["sss"]))
                 for r in csv.DictReader(fh)
             ]  # fmt: skip
     except FileNotFoundError:
         return [], []
     for r in runs:
-        for k in ("seed", "voids", "spheres", "steps"):
+        for k in ("seed", "spheres", "steps"):
             r[k] = int(r[k])
+        r.setdefault("void_radius", VOID_RADIUS)  # files written before recipes had radii
     return runs, curves
 
 
-def _summary(runs, table, voids):
+def _summary(runs, table, names):
+    """Per recipe (``names``): deficit, paired departure; then against the first recipe."""
     from scipy import stats
 
     import voxsinter as vs
     from voxsinter.core.results import ResultsTable
 
     rows = []
-    for nv in voids:
+    for nv in names:
         mine = [r for r in runs if r["voids"] == nv]
         if not mine:
             continue
@@ -196,6 +227,7 @@ def _summary(runs, table, voids):
                     n=r["n"],
                 )
             )
+    rows += _against_first(runs, names)
     key = f"departure_{AT:.2f}"
     pts = [(r["deficit"], r[key]) for r in runs if key in r]
     if len(pts) >= 3:
@@ -213,6 +245,40 @@ def _summary(runs, table, voids):
     return rows
 
 
+def _against_first(runs, names):
+    """Each later recipe's departure minus the first's, paired by seed (same packing)."""
+    if len(names) < 2:
+        return []
+    first = {r["seed"]: r for r in runs if r["voids"] == names[0]}
+    keys = sorted({k for r in runs for k in r if k.startswith("departure_")})
+    rows = []
+    for nv in names[1:]:
+        for key in keys:
+            d = np.array(
+                [
+                    r[key] - first[r["seed"]][key]
+                    for r in runs
+                    if r["voids"] == nv and r["seed"] in first and key in r
+                    and key in first[r["seed"]]
+                ]
+            )  # fmt: skip
+            if len(d) < 2:
+                continue
+            sd = float(d.std(ddof=1))
+            rows.append(
+                dict(
+                    name=f"voids {nv} - voids {names[0]}: departure at V_V^S {key[-4:]}, "
+                    "paired by seed",
+                    value=float(d.mean()),
+                    std=sd,
+                    se=sd / np.sqrt(len(d)),
+                    t=float(d.mean() / (sd / np.sqrt(len(d)))) if sd > 0 else "",
+                    n=len(d),
+                )
+            )
+    return rows
+
+
 def _figure(runs, path):
     import matplotlib
 
@@ -222,9 +288,11 @@ def _figure(runs, path):
     key = f"departure_{AT:.2f}"
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for k, nv in enumerate(sorted({r["voids"] for r in runs})):
-        pts = [(r["deficit"], r[key]) for r in runs if r["voids"] == nv and key in r]
-        if pts:
-            ax.scatter(*zip(*pts, strict=True), color=f"C{k}", label=f"{nv} voids of radius 0.08")
+        mine = [r for r in runs if r["voids"] == nv and key in r]
+        if mine:
+            rv = mine[0]["void_radius"]
+            ax.scatter([r["deficit"] for r in mine], [r[key] for r in mine], color=f"C{k}",
+                       label=f"{nv.partition('@')[0]} voids of radius {rv:g}")  # fmt: skip
     ax.axhline(0.0, color="0.6", lw=0.8)
     drawn = bool(ax.collections)
     ax.set_xlabel("green V_V^S deficit from the voids (plain - agglomerated)")
@@ -239,7 +307,11 @@ def _figure(runs, path):
 
 def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
-    ap.add_argument("--voids", default="10", help="void counts, comma-separated (default 10)")
+    ap.add_argument(
+        "--voids",
+        default="10",
+        help="void recipes, comma-separated: a count (radius 0.08) or COUNT@RADIUS (default 10)",
+    )
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds")
     ap.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
     ap.add_argument("--until", type=float, default=None, help="final V_V^S")
@@ -250,7 +322,10 @@ def main(argv=None) -> int:
         "CSVs, which may be the concatenation of several calls'); run only the others",
     )
     args = ap.parse_args(argv)
-    voids = tuple(int(v) for v in args.voids.split(","))
+    try:
+        voids = parse_recipes(args.voids)
+    except ValueError as exc:
+        ap.error(str(exc))
     headless()
     run(
         context(args, __file__),
