@@ -142,3 +142,21 @@ def test_touching_subset_equals_a_fresh_search():
         np.testing.assert_array_equal(sub.geometry.cap_volume_i, fresh.geometry.cap_volume_i)
     with pytest.raises(ValueError, match="radii"):
         padded.touching(r[:-1])
+
+
+@pytest.mark.parametrize(("cv", "skin"), [(0.24, 0.0), (0.6, 0.004), (1.5, 0.0)])
+def test_radius_classes_find_every_pair(cv, skin):
+    # find_contacts searches the largest tenth of the radii with its own cutoff; the oracle is
+    # the all-pairs distance matrix, over enough spheres that both classes hold many
+    rng = np.random.default_rng(int(10 * cv))
+    n = 2500
+    x = rng.random((n, 3))
+    r = 0.012 * np.exp(cv * rng.standard_normal(n))
+    assert r.max() > 1.25 * np.quantile(r, 0.9)  # the split is taken
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    a, b = np.nonzero(np.triu(d < r[:, None] + r[None] + skin, k=1))
+    con = find_contacts(x, r, skin=skin)
+    assert len(con) == len(a) > 100
+    np.testing.assert_array_equal(con.i, a)  # np.nonzero lists them sorted by (i, j)
+    np.testing.assert_array_equal(con.j, b)
+    np.testing.assert_allclose(con.dist, d[a, b], rtol=1e-14)

@@ -1,9 +1,10 @@
 """Contact lists: all overlapping pairs of spheres with their radical-plane geometry.
 
 The one neighbour search for pairs of spheres in the package: :func:`close_pairs` (scipy's
-cKDTree, local, cost ~ n log n) lists the candidate pairs and :func:`find_contacts` turns them
-into a :class:`Contacts` list; the sphere measures, the exact geometry, the voxel renderer, the
-packing statistics and both sintering models all take their pairs from here.
+cKDTree, local, cost ~ n log n) lists the candidate pairs, per class of radius, and
+:func:`find_contacts` turns them into a :class:`Contacts` list; the sphere measures, the exact
+geometry, the voxel renderer, the packing statistics and both sintering models all take their
+pairs from here.
 """
 
 from __future__ import annotations
@@ -136,6 +137,36 @@ def close_pairs(centers: ArrayLike, cutoff: float) -> np.ndarray:
     return pairs
 
 
+# Candidate pairs come from one cutoff per pair of radius classes, not one 2 max(R) + skin for
+# all: with log-normal radii (CV 0.24) max(R) is 3 mean radii, and that single cutoff listed 17
+# candidates per contact (4.9 million for 287,389 contacts at 98,351 spheres, 1.2-2.3 s a
+# search). Splitting off the largest tenth lists 2.6 per contact (0.36 s). The split is made
+# only where it pays: when the largest radius exceeds the class edge by this factor.
+_CLASS_QUANTILE = 0.9
+_CLASS_GAIN = 1.25
+
+
+def _candidate_pairs(centers: np.ndarray, radii: np.ndarray, skin: float) -> np.ndarray:
+    """Unordered pairs (each once) that include every pair with CDIST < R_i + R_j + skin."""
+    edge = float(np.quantile(radii, _CLASS_QUANTILE))
+    big = radii > edge
+    rmax = float(radii.max())
+    if rmax <= _CLASS_GAIN * edge or big.all() or not big.any():
+        return close_pairs(centers, 2.0 * rmax + skin)
+    small_idx, big_idx = np.flatnonzero(~big), np.flatnonzero(big)
+    small_tree, big_tree = cKDTree(centers[small_idx]), cKDTree(centers[big_idx])
+    parts = []
+    for idx, tree, cut in (
+        (small_idx, small_tree, 2.0 * edge + skin),
+        (big_idx, big_tree, 2.0 * rmax + skin),
+    ):
+        if len(idx) > 1:
+            parts.append(idx[tree.query_pairs(cut, output_type="ndarray")])
+    cross = big_tree.sparse_distance_matrix(small_tree, edge + rmax + skin, output_type="ndarray")
+    parts.append(np.column_stack([big_idx[cross["i"]], small_idx[cross["j"]]]))
+    return np.concatenate([p.reshape(-1, 2).astype(np.int64) for p in parts])
+
+
 def find_contacts(centers: ArrayLike, radii: ArrayLike, *, skin: float = 0.0) -> Contacts:
     """All pairs of spheres with CDIST < R_i + R_j + skin.
 
@@ -165,17 +196,14 @@ def find_contacts(centers: ArrayLike, radii: ArrayLike, *, skin: float = 0.0) ->
         empty = np.zeros(0, dtype=np.int64)
         z = np.zeros(0)
         return Contacts(empty, empty, z, np.zeros((0, 3)), pair_geometry(z, z + 1, z), n, skin)
-    pairs = close_pairs(centers, 2.0 * radii.max() + skin)
-    i, j = pairs[:, 0], pairs[:, 1]
+    pairs = _candidate_pairs(centers, radii, skin)
+    i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
     vec = centers[j] - centers[i]
     dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
     keep = dist < radii[i] + radii[j] + skin
     i, j, vec, dist = i[keep], j[keep], vec[keep], dist[keep]
-    lo, hi = np.minimum(i, j), np.maximum(i, j)
-    swap = i > j
-    vec[swap] *= -1
-    order = np.lexsort((hi, lo))
-    i, j, vec, dist = lo[order], hi[order], vec[order], dist[order]
+    order = np.lexsort((j, i))
+    i, j, vec, dist = i[order], j[order], vec[order], dist[order]
     with np.errstate(invalid="ignore", divide="ignore"):
         normal = np.where(dist[:, None] > 0, vec / np.where(dist > 0, dist, 1.0)[:, None], 0.0)
     geom = pair_geometry(radii[i], radii[j], dist)
