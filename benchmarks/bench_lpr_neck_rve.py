@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from ._common import Run, context, headless, parser, print_rows
+from .bench_lpr_paths import _iso_at
 
 BOX = 1.4  # the default box; the RVE is the Compact's default, the unit cube at its centre
 IN_RVE = 14_301
@@ -168,7 +169,7 @@ def run(
     iso_path = np.r_[[lpr_path[0]], np.c_[iso.column("spheres_vv"), iso.column("spheres_sss")]]
     mono = np.maximum.accumulate(lpr_path[:, 0])
     for g in np.round(np.arange(0.65, run.last.vv + 1e-9, 0.05), 2):
-        d = np.interp(g, mono, lpr_path[:, 1]) - np.interp(g, iso_path[:, 0], iso_path[:, 1])
+        d = np.interp(g, mono, lpr_path[:, 1]) - _iso_at(iso_path[:, 0], iso_path[:, 1], g)
         rows.append(
             dict(
                 name=f"{tag}: Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
@@ -201,13 +202,22 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
     ax.plot(lpr_path[:, 0], lpr_path[:, 1], "-", label="LPR, finite necks")
     ax.plot(iso_path[:, 0], iso_path[:, 1], "--", label="isotropic")
     ax.set_xlabel("V_V^S")
     ax.set_ylabel("Sbar_SS")
     ax.legend()
-    ax.set_title(f"agglomerated compact, 14,301 spheres requested in the RVE ({tag})")
+    # the departure is a few per cent of Sbar_SS: beside the paths, it is drawn on its own
+    lo, hi = max(lpr_path[0, 0], iso_path[0, 0]), min(lpr_path[:, 0].max(), iso_path[-1, 0])
+    g = np.linspace(lo, hi, 200)
+    mono = np.maximum.accumulate(lpr_path[:, 0])
+    dep = np.interp(g, mono, lpr_path[:, 1]) - _iso_at(iso_path[:, 0], iso_path[:, 1], g)
+    ax2.plot(g, dep, "-", color="C2")
+    ax2.axhline(0.0, color="0.6", lw=0.8)
+    ax2.set_xlabel("V_V^S")
+    ax2.set_ylabel("Sbar_SS(LPR) - Sbar_SS(isotropic)")
+    fig.suptitle(f"agglomerated compact, 14,301 spheres requested in the RVE ({tag})")
     fig.tight_layout()
     fig.savefig(ctx.file("png", f"{tag}_paths"), dpi=110)
     plt.close(fig)
@@ -261,7 +271,7 @@ def summary(ctx: Run) -> list[dict]:
         for g in grid:
             if g > mono[-1] + 1e-9:
                 continue
-            d = float(np.interp(g, mono, lpr[:, 1]) - np.interp(g, iso[:, 0], iso[:, 1]))
+            d = float(np.interp(g, mono, lpr[:, 1]) - _iso_at(iso[:, 0], iso[:, 1], g))
             seeds[tag][g] = d
             row = dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="")
             if g in ref["mean"]:

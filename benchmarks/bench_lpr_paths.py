@@ -101,8 +101,28 @@ def _lpr_path(c, mu_t, until, max_move):
 
 
 def _at(vv, y, grid):
-    """y interpolated at grid values of V_V^S (vv made non-decreasing first)."""
+    """y interpolated at grid values of V_V^S (vv made non-decreasing first): for LPR paths,
+    which hold a state every step (V_V^S 0.001 apart or less)."""
     return np.interp(grid, np.maximum.accumulate(vv), y)
+
+
+def _iso_at(vv, y, grid):
+    """y of an isotropic path (about 25 nodes of exact measures) at grid values of V_V^S.
+
+    By monotone cubic (PCHIP) interpolation, not linear: Sbar_SS is convex in V_V^S, and between
+    nodes 0.015 apart a chord overstates it. Measured against the path evaluated at the grid
+    itself (5,000 spheres, plain and agglomerated, seeds 1-2): linear overstated it by 0.4e-4 to
+    5.1e-4 (largest at 0.90), PCHIP erred by at most 3.3e-5. Grid values outside the nodes take
+    the end nodes' values, as with np.interp.
+    """
+    from scipy.interpolate import PchipInterpolator
+
+    vv, y = np.asarray(vv, dtype=float), np.asarray(y, dtype=float)
+    keep = np.r_[True, np.diff(vv) > 0]  # PCHIP needs strictly increasing nodes
+    vv, y = vv[keep], y[keep]
+    if len(vv) < 2:
+        return np.interp(grid, vv, y)
+    return PchipInterpolator(vv, y)(np.clip(grid, vv[0], vv[-1]))
 
 
 def _compare(rows, label, vv, sss, iso, sigma, grid):
@@ -112,7 +132,7 @@ def _compare(rows, label, vv, sss, iso, sigma, grid):
     on = grid <= reached + 1e-9
     if not on.any():
         return
-    d = _at(vv, sss, grid[on]) - _at(*iso, grid[on])
+    d = _at(vv, sss, grid[on]) - _iso_at(*iso, grid[on])
     z = d / np.maximum(sigma[on], 1e-12)
     for g, dg, zg in zip(grid[on], d, z):
         rows.append(
@@ -209,7 +229,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
             if seed == seeds[0]:
                 iso[kind] = (vv, sss)
                 keep(f"isotropic, {kind}", vv, sss)
-            at.append(_at(vv, sss, grid))
+            at.append(_iso_at(vv, sss, grid))
         sigma[kind] = np.std(np.array(at), axis=0, ddof=1)
         for g, sg in zip(grid, sigma[kind]):
             curves.append({"path": f"isotropic seed-to-seed std, {kind}", "vv": g, "sss": sg})
@@ -224,7 +244,9 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
     rows.append(
         dict(
             name="isotropic: Sbar_SS(agglomerated) - Sbar_SS(plain), mean over the grid",
-            value=float(np.mean(_at(*iso["agglomerated"], grid) - _at(*iso["plain"], grid))),
+            value=float(
+                np.mean(_iso_at(*iso["agglomerated"], grid) - _iso_at(*iso["plain"], grid))
+            ),
             unit="",
         )
     )
@@ -286,7 +308,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
             on = grid <= float(np.max(vv)) + 1e-9  # a grid point the LPR run did not reach: NaN
             lpr = np.full(len(grid), np.nan)
             lpr[on] = _at(vv, sss, grid[on])
-            iso_at = _at(*iso_seed[(kind, seed)], grid)
+            iso_at = _iso_at(*iso_seed[(kind, seed)], grid)
             for variant, values in (("isotropic", iso_at), ("lpr", lpr)):
                 for g, v in zip(grid, values):
                     table.append(
@@ -355,7 +377,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
             lw = 2 if label.startswith("iso") else 1.4
             ax.plot(x, y, color=col, ls=ls, lw=lw, label=label)
     for kind in ("plain", "agglomerated"):
-        base = _at(*iso[kind], grid)
+        base = _iso_at(*iso[kind], grid)
         ax.errorbar(grid, base, yerr=2 * sigma[kind], fmt="none", ecolor="0.4", capsize=3)
     ax.set_xlabel("V_V^S (RVE)")
     ax.set_ylabel("Sbar_SS = S_V^SS / (S_V^SS + S_V^SV)")

@@ -613,3 +613,23 @@ def test_a_failed_row_does_not_show_a_passing_looking_value():
     assert "9.2e-11 where it answered; failed: 1e-06: no answer within 30 s (stopped) |" in fail
     assert fail.endswith("| FAIL |")
     assert "| stress | ok | 1e-12 |  | <= 1e-06 | pass |" in lines
+
+
+def test_isotropic_path_interpolation_follows_a_convex_path():
+    # an isotropic path has ~25 nodes 0.015 apart on a convex Sbar_SS(V_V^S); the closed form
+    # here, exp(8 (v - 0.95)), has about the curvature of the real ones near 0.90 (40 per unit^2)
+    import numpy as np
+
+    from benchmarks.bench_lpr_paths import _iso_at
+
+    nodes = np.linspace(0.58, 0.95, 25)
+    f = lambda v: np.exp(8.0 * (v - 0.95))  # noqa: E731
+    grid = np.array([0.70, 0.75, 0.80, 0.85, 0.90, 0.95])
+    lin_err = np.abs(np.interp(grid, nodes, f(nodes)) - f(grid))
+    err = np.abs(_iso_at(nodes, f(nodes), grid) - f(grid))
+    assert lin_err.max() > 1e-4  # the chord's bias that this interpolation removes
+    assert err.max() < 0.05 * lin_err.max()
+    # repeated nodes (a plateau) are dropped; grid values outside the nodes take the end values
+    v2 = np.r_[nodes[:3], nodes[2], nodes[3:]]
+    np.testing.assert_allclose(_iso_at(v2, f(v2), grid), _iso_at(nodes, f(nodes), grid))
+    assert _iso_at(nodes, f(nodes), np.array([0.5, 1.0])).tolist() == [f(0.58), f(0.95)]
