@@ -30,14 +30,16 @@ by a third with ``--resume``). Full: 6 seeds from 1; quick: 400 spheres, 2 seeds
 tiny: 150 spheres to 0.70. Writes lpr_agglomeration.csv, lpr_agglomeration_runs.csv (per run),
 lpr_agglomeration_curves.csv and lpr_agglomeration.png (departure against deficit).
 
-Measured (results/lpr_agglomeration.csv, 2026-12-20: ``--voids 10``, seeds 1-3 and 4-6 in two
-calls, one core each, summarised by a third with ``--resume``): green deficit 0.022 on average
-(s 0.016, 0.004-0.048), the 14,301-sphere compacts' 0.022. Paired departure -0.0010 (0.70),
--0.0037 (0.80), -0.0113 (0.90), -0.0130 (0.95), t -0.9 to -1.4: not distinguishable from zero,
-and an eighth to two fifths of item 6's (25 voids: -0.008, -0.020, -0.029). Against the two
-14,301-sphere realizations, Welch t 1.0-1.7 (p 0.15-0.45) at 0.70-0.85 and 2.4 (p 0.05) at 0.90.
-Per seed the departure at 0.80 goes with the deficit (r -0.54, p 0.27, 6 runs; the most
-agglomerated seed, 0.048, departs most, -0.013). Each run took 274-463 s.
+Measured (results/lpr_agglomeration.csv): ``--voids 10`` (2026-12-20, seeds 1-3 and 4-6 in two
+calls, one core each, summarised by a third with ``--resume``; 274-463 s a run): green deficit
+0.022 on average (s 0.016, 0.004-0.048), the 14,301-sphere compacts' 0.022. Paired departure
+-0.0009 (0.70), -0.0035 (0.80), -0.0109 (0.90), -0.0130 (0.95), t -0.9 to -1.3 (isotropic path
+read by PCHIP since 2026-12-25): an eighth to two fifths of item 6's (25 voids: -0.008, -0.020,
+-0.029). ``--voids 10,3@0.156`` (2026-12-25, the same way, 107-169 s a run): holes of 4 mean
+radii at the deficit 0.024 (s 0.015) depart by +0.0006 (0.70), +0.0012 (0.80), +0.0004 (0.85),
+-0.0019 (0.90), t -0.2 to 0.6; paired against the 10 voids of the same seeds, +0.0015 to +0.0090
+at 0.70-0.90, t 0.6-1.4: no effect of the hole size that 6 seeds resolve. Per seed the departure
+at 0.80 goes with the deficit (r -0.40, p 0.19, 12 runs).
 """
 
 from __future__ import annotations
