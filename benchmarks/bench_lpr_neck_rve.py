@@ -48,6 +48,7 @@ import numpy as np
 
 from ._common import Run, context, headless, parser, print_rows
 from .bench_lpr_paths import _iso_at
+from .bench_tessellation_paths import _spread
 
 BOX = 1.4  # the default box; the RVE is the Compact's default, the unit cube at its centre
 IN_RVE = 14_301
@@ -76,7 +77,9 @@ def _maps(states, vvs):
         n = vs.grid_shape(c, pixel_size=r / RH)[0]
         tables.append(vs.tessellate_sections(c, pixel_size=r / RH, every=max(1, n // PLANES)))
     maps = vs.saf_ca_maps(tables, vv=vvs, bins=(20, 20), saf_range=SAF_RANGE, weight="number")
-    return maps, vs.peak_path(maps)
+    # the width of the distribution (item 9: the reference saw it wider with LPR at 0.75)
+    spreads = [_spread(t)[0] for t in tables]
+    return maps, vs.peak_path(maps), spreads
 
 
 def _save_compact(path: Path, c) -> None:
@@ -185,10 +188,15 @@ def run(
     if len(vvs) >= 2:
         maps["LPR neck"] = _maps(picked, vvs)
         maps["isotropic"] = _maps(list(vs.sinter_isotropic(green, vv=vvs)), vvs)
-        for name, (_, path) in maps.items():
+        for name, (_, path, spreads) in maps.items():
             rows.append(
                 dict(name=f"{tag}: {name}: SAF-CA peak moves", value=" ".join(path.moves), unit="")
             )
+            rows += [
+                dict(name=f"{tag}: {name}: std of log10 CA/SA over the cells at V_V^S {g:.2f}",
+                     value=sp, unit="")
+                for g, sp in zip(vvs, spreads, strict=True)
+            ]  # fmt: skip
     ctx.write_csv(rows, tag)
     print_rows(rows)
     _figures(ctx, tag, lpr_path, iso_path, maps, vvs)
@@ -227,7 +235,7 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
 
     fig, axes = plt.subplots(len(maps), len(vvs), figsize=(3.2 * len(vvs), 3.0 * len(maps)))
     axes = np.atleast_2d(axes)
-    for row, (name, (ms, path)) in zip(axes, maps.items(), strict=True):
+    for row, (name, (ms, path, _)) in zip(axes, maps.items(), strict=True):
         for k, (ax, m) in enumerate(zip(row, ms, strict=True)):
             plot.plot_saf_ca_map(m, ax=ax, title=f"{name}, V_V^S {vvs[k]:.2f}")
             ax.plot(path.log_ca, path.saf, "-", color="w", lw=1.2)
