@@ -19,7 +19,7 @@ void_radius=0.08, rng=100 + S)`` (voids of about 3.7 mean radii), then
 * Sbar_SS against V_V^S of both, and SAF-CA maps (``vs.tessellate_sections`` at R/h 12, 4
   planes per axis, edge cells out; ``vs.saf_ca_maps``, 20 bins, SAF 0.6 .. 1, by number) at
   those of V_V^S 0.75, 0.85, 0.90, 0.95 the run reached, for both, with the peak paths
-  (``vs.peak_path``).
+  (``vs.peak_path``) and the standard deviation of log10 CA/SA over each map's cells.
 
 The compact shrinks by about 17% on the way to 0.95, and the RVE's margin of 0.2 in the 1.4 box
 does not last: realization 1 stopped by the boundary rule (the outer surface within one mean
@@ -35,7 +35,16 @@ prediction interval for one new realization (lpr_neck_rve.csv and lpr_neck_rve.p
 
 Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
 lpr_neck_rve_seedS.csv, lpr_neck_rve_seedS_paths.csv (both paths), lpr_neck_rve_seedS_paths.png
-and lpr_neck_rve_seedS_maps.png.
+(the paths and their difference) and lpr_neck_rve_seedS_maps.png.
+
+Measured (results/, one core each on the shared 2-core machine): 1.4 box, seeds 1 and 2
+(2026-12-19/20): the boundary rule at 0.932 (551 steps) and 0.90 (501 steps); 1.6 box, seeds 1
+and 2 (2026-12-25): 55,311 and 55,667 spheres, 765 and 879 steps to 0.95 in 49 and 53 min.
+Departure at V_V^S 0.70 / 0.80 / 0.90 (0.95): seed 1 -0.0008 / -0.0007 / +0.0103, seed 2 +0.0024 /
++0.0069 / +0.0180; box 1.6: seed 1 -0.0013 / -0.0049 / -0.0038 (+0.0128), seed 2 +0.0018 /
++0.0087 / +0.0278 (+0.0518). The four together: +0.0005 / +0.0025 / +0.0131 (s 0.0018 / 0.0064
+/ 0.0133), against item 6 Welch t 3.0-3.5 (p 0.01-0.02). Spread of log10 CA/SA at 0.75, LPR over
+isotropic: 0.99, 0.99, 1.02 (seed 2; box 1.6 seeds 1, 2).
 """
 
 from __future__ import annotations
