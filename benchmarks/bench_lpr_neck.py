@@ -23,15 +23,13 @@ peak RSS at 100,000 under 8 GB. Every finished run is appended to lpr_neck_runs.
 reused by a later call with the same sizes and steps (so a stopped benchmark continues). Writes
 lpr_neck.csv, lpr_neck.png, lpr_neck_runs.jsonl and lpr_neck.log (every step).
 
-Measured (results/lpr_neck.csv; one thread per run on the shared 2-core machine): median s/step
-point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 2.39 / 3.82 / 1.21; 29,247: 22.1 / 25.4 /
-2.21; 98,351: 252 / 224 / 11.5 (12 steps; mean 12.0 s; 15 iterations, 9-23; AMG-CG 19.4x neck
-PARDISO: target 5x pass; target 15 s: pass). Peak RSS at 98,351: 5.6 / 5.6 / 1.7 GB (target
-8 GB: pass). The PARDISO columns are from 2026-12-19 (load 2-4), carried by ``--only neck:amg
---long 12`` into the AMG-CG rerun of 2026-12-20 with the block-smoothed hierarchy (load about 3
-while the 9,590 run went, 2 after; at 9,590 the same six steps run in turn at one load took
-1.04-1.29 s of solve against 1.36-1.41 s for the hierarchy before). The run before (the same day,
-load about 2) took 0.84 / 2.91 / 14.4 s (mean 14.6 s, 15 iterations, 9-26).
+Measured (results/lpr_neck.csv; one thread per run, all nine in one call on 2026-12-25, load
+about 2 on the 2 cores): median s/step point PARDISO / neck PARDISO / neck AMG-CG: 9,590: 0.85 /
+1.02 / 0.24 (12 iterations); 29,247: 6.82 / 7.02 / 0.68 (11); 98,351: 76.1 / 77.2 / 3.99 (50
+steps at max_move 0.01; mean whole step 4.26 s; 19 iterations; AMG-CG 19.4x neck PARDISO: target
+5x pass; target 15 s: pass). Peak RSS at 98,351: 5.54 / 5.53 / 1.89 GB (target 8 GB: pass).
+This machine ran everything about 3 times faster than the machines of earlier rounds (the same
+calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 25.4 / 2.21, 252 / 224 / 11.5 s).
 
 results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50 --long-max-move 0.05
 --out DIR`` (2026-12-20, load about 2, block-smoothed hierarchy): median 15.8 s a step
