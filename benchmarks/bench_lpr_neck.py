@@ -28,8 +28,9 @@ about 2 on the 2 cores): median s/step point PARDISO / neck PARDISO / neck AMG-C
 1.02 / 0.24 (12 iterations); 29,247: 6.82 / 7.02 / 0.68 (11); 98,351: 76.1 / 77.2 / 3.99 (50
 steps at max_move 0.01; mean whole step 4.26 s; 19 iterations; AMG-CG 19.4x neck PARDISO: target
 5x pass; target 15 s: pass). Peak RSS at 98,351: 5.54 / 5.53 / 1.89 GB (target 8 GB: pass).
-This machine ran everything about 3 times faster than the machines of earlier rounds (the same
-calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 25.4 / 2.21, 252 / 224 / 11.5 s).
+This round's machine (AMD EPYC, 2 cores) ran them 3-5 times faster than the Intel Xeon of earlier
+rounds (the same calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 25.4 / 2.21,
+252 / 224 / 11.5 s).
 
 results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50 --long-max-move 0.05
 --out DIR`` (2026-12-20, load about 2, block-smoothed hierarchy): median 15.8 s a step
