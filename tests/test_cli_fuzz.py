@@ -461,3 +461,28 @@ def test_the_generated_cli_help_fits_the_documentation_column():
     block = [ln[3:] for ln in text.splitlines() if ln.startswith("   ")]
     assert any("usage: voxsinter measure" in ln for ln in block)
     assert max(len(ln) for ln in block) <= 70
+
+
+def test_view_of_a_broken_compact_file_names_it_and_writes_nothing(tmp_path):
+    good = tmp_path / "good.npz"
+    vs.pack(60, rng=0).save(good)
+    data = good.read_bytes()
+    cases = {
+        "text.npz": b"not a zip, not an npy",  # numpy would call this a pickle
+        "empty.npz": b"",
+        "half.npz": data[: len(data) // 2],
+        "zipjunk.npz": b"PK\x03\x04" + bytes(range(200)),
+    }
+    other = tmp_path / "other.npz"
+    np.savez(other, centers=np.zeros((3, 3)))  # an .npz, but not a compact
+    for name, content in cases.items():
+        (tmp_path / name).write_bytes(content)
+    for name in [*cases, "other.npz", "missing.npz"]:
+        png = tmp_path / f"{name}.png"
+        rc, err = _run(["view", str(tmp_path / name), "-o", str(png)])
+        assert rc == 2, (name, err)
+        said = [ln for ln in err.splitlines() if ln.strip()][-1]
+        assert "Traceback" not in err and name in said and "pickle" not in said, (name, said)
+        assert not png.exists()
+    rc, err = _run(["view", str(good), "-o", str(tmp_path / "good.png")])
+    assert rc == 0 and (tmp_path / "good.png").stat().st_size > 1000

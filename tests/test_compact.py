@@ -141,6 +141,11 @@ def test_load_refuses_bad_files(tmp_path):
     corrupt.write_bytes(b"PK\x03\x04 definitely not a zip file")
     with pytest.raises(ValueError, match="readable"):
         Compact.load(corrupt)
+    # neither a zip nor an .npy header: numpy takes it for a pickle; the message names the file
+    text = tmp_path / "text.npz"
+    text.write_bytes(b"not a zip, not an npy")
+    with pytest.raises(ValueError, match=r"text\.npz is not a readable voxsinter compact file"):
+        Compact.load(text)
     bad_info = tmp_path / "badinfo.npz"
     np.savez(
         bad_info,

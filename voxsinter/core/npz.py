@@ -43,7 +43,13 @@ def read_npz(path: str | os.PathLike, fmt: str, version: int, what: str) -> dict
     try:
         # open the file ourselves: np.load(path) leaks its handle when the zip is corrupt
         with open(path, "rb") as fh:
-            data = np.load(fh, allow_pickle=False)
+            try:
+                data = np.load(fh, allow_pickle=False)
+            except ValueError:
+                # neither a zip nor an .npy header: numpy takes it for a pickle and says so
+                raise ValueError(
+                    f"{path} is not a readable voxsinter {what} file (not an .npz archive)"
+                ) from None
             if not hasattr(data, "files"):  # a bare .npy array, not an .npz archive
                 raise ValueError(f"{path} is not a voxsinter {what} file (not an .npz)")
             with data:
