@@ -1,10 +1,10 @@
 """Contact lists: all overlapping pairs of spheres with their radical-plane geometry.
 
-The one neighbour search for pairs of spheres in the package: :func:`close_pairs` (scipy's
-cKDTree, local, cost ~ n log n) lists the candidate pairs, per class of radius, and
-:func:`find_contacts` turns them into a :class:`Contacts` list; the sphere measures, the exact
-geometry, the voxel renderer, the packing statistics and both sintering models all take their
-pairs from here.
+The one neighbour search for pairs of spheres in the package: :func:`find_contacts` lists
+candidate pairs with scipy's cKDTree (local, cost ~ n log n; one cutoff per pair of radius
+classes, or :func:`close_pairs` with one cutoff for all) and turns them into a
+:class:`Contacts` list; the sphere measures, the exact geometry, the voxel renderer, the
+packing statistics and both sintering models all take their pairs from here.
 """
 
 from __future__ import annotations
