@@ -326,36 +326,7 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
                     )
                 )
             if n >= 100_000 and solver == "amg" and r["steps"] > 1:
-                gain = r.get("gain", (r["vv"] - r["vv0"]) / r["steps"])
-                left = (0.95 - r["vv"]) / gain + r["steps"] if gain > 0 else float("nan")
-                rows.append(
-                    dict(
-                        name=f"projected_steps_to_0.95_{law}_{solver}_n{n}",
-                        value=left,
-                        unit="steps",
-                        note=f"from the mean V_V^S gain over {r['steps']} steps at max_move "
-                        f"{r.get('max_move', 0.01):g}",
-                        **common,
-                    )
-                )
-                rows.append(
-                    dict(
-                        name=f"mean_wall_{law}_{solver}_n{n}",
-                        value=r.get("mean_wall", r["wall"]),
-                        unit="s",
-                        note=f"mean whole step over the steps after the first, hierarchy "
-                        f"rebuilds ({r.get('rebuilds', 'n/a')}) included",
-                        **common,
-                    )
-                )
-                rows.append(
-                    dict(
-                        name=f"projected_hours_to_0.95_{law}_{solver}_n{n}",
-                        value=left * r.get("mean_wall", r["wall"]) / 3600,
-                        unit="h",
-                        **common,
-                    )
-                )
+                rows += _long_rows(r, law, solver, n, common)
         a, p = results.get((n, "neck", "amg"), {}), results.get((n, "neck", "pardiso"), {})
         if "step" in a and "step" in p:
             rows.append(
@@ -380,6 +351,41 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
     write_csv(ctx.file("csv"), rows)
     _figure(results, ctx.file("png"))
     return rows
+
+
+def _long_rows(r, law, solver, n, common) -> list[dict]:
+    """The long 100,000-particle AMG run: its wall time to 0.95 when it got there (target 3 h),
+    else a projection from its mean V_V^S gain per step; the mean whole step either way."""
+    mm = r.get("max_move", 0.01)
+    mean_wall = r.get("mean_wall", r["wall"])
+    mean = dict(
+        name=f"mean_wall_{law}_{solver}_n{n}",
+        value=mean_wall,
+        unit="s",
+        note=f"mean whole step over the steps after the first, hierarchy rebuilds "
+        f"({r.get('rebuilds', 'n/a')}) included",
+        **common,
+    )
+    if r["vv"] >= 0.95 and "seconds" in r:  # green to 0.95: its own time, not a projection
+        hours = r["seconds"] / 3600
+        return [
+            dict(name=f"steps_green_to_0.95_{law}_{solver}_n{n}", value=r["steps"],
+                 unit="steps", note=f"max_move {mm:g}", **common),
+            mean,
+            dict(name=f"hours_green_to_0.95_{law}_{solver}_n{n}", value=hours, unit="h",
+                 note="the whole call: packing, every step and its V_V^S measure", target=3.0,
+                 passed=bool(hours < 3.0), **common),
+        ]  # fmt: skip
+    gain = r.get("gain", (r["vv"] - r["vv0"]) / r["steps"])
+    left = (0.95 - r["vv"]) / gain + r["steps"] if gain > 0 else float("nan")
+    return [
+        dict(name=f"projected_steps_to_0.95_{law}_{solver}_n{n}", value=left, unit="steps",
+             note=f"from the mean V_V^S gain over {r['steps']} steps at max_move {mm:g}",
+             **common),
+        mean,
+        dict(name=f"projected_hours_to_0.95_{law}_{solver}_n{n}", value=left * mean_wall / 3600,
+             unit="h", **common),
+    ]  # fmt: skip
 
 
 def _figure(results, path):
