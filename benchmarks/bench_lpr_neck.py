@@ -55,8 +55,13 @@ THREADS = dict(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1
 CONFIGS = (("point", "pardiso"), ("neck", "pardiso"), ("neck", "amg"))
 
 
-def one(n: int, law: str, solver: str, steps: int, max_move: float = 0.01) -> dict:
-    """Run ``steps`` LPR steps on vs.pack(n, rng=0); per-step timings and peak RSS (GB)."""
+def one(
+    n: int, law: str, solver: str, steps: int, max_move: float = 0.01, inset: float = 0.0
+) -> dict:
+    """Run ``steps`` LPR steps on vs.pack(n, rng=0); per-step timings and peak RSS (GB).
+
+    ``inset`` > 0 measures a window that much inside the compact's RVE on every side, so that a
+    run to 0.95 keeps its outer surface a radius away (the boundary rule)."""
     import resource
 
     import numpy as np
@@ -65,6 +70,8 @@ def one(n: int, law: str, solver: str, steps: int, max_move: float = 0.01) -> di
 
     t = time.perf_counter()
     c = vs.pack(n, rng=0)
+    if inset > 0:
+        c = c.replace(rve=c.rve + np.array([[inset], [-inset]]))
     pack_s = time.perf_counter() - t
     run = vs.sinter_lpr(
         c,
@@ -125,6 +132,7 @@ def one(n: int, law: str, solver: str, steps: int, max_move: float = 0.01) -> di
         vv0=run.states[0].vv,
         vv=run.last.vv,
         max_move=max_move,
+        inset=inset,
         rebuilds=int(sum(r["setup"] > 0.2 * r["solve"] for r in rows if r["solver"] == "amg")),
         peak_rss_gb=rss,
         backends=sorted({r["backend"] for r in rows}),
@@ -186,14 +194,14 @@ def _from_log(log) -> dict:
     return res
 
 
-def _child(n, law, solver, steps, log, max_move=0.01):
+def _child(n, law, solver, steps, log, max_move=0.01, inset=0.0):
     env = dict(os.environ, **THREADS)
     cmd = [
         sys.executable,
         "-m",
         "benchmarks.bench_lpr_neck",
         "--one",
-        f"{n},{law},{solver},{steps},{max_move}",
+        f"{n},{law},{solver},{steps},{max_move},{inset}",
     ]
     with open(log, "a") as fh:
         fh.write(f"# {' '.join(cmd)}\n")
@@ -227,11 +235,11 @@ def _carried(path, configs) -> dict:
 
 
 def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, only=None,
-        long_max_move=0.01) -> list[dict]:  # fmt: skip
+        long_max_move=0.01, long_inset=0.0) -> list[dict]:  # fmt: skip
     """The benchmark (see the module docstring); ``summary_only``: run nothing, summarise the
     finished runs and, from the step log, the unfinished ones; ``only``: run these (law, solver)
     configurations and carry the others' rows from the earlier CSV; ``long_max_move``: the
-    max_move of the long 100,000-particle AMG run."""
+    max_move of the long 100,000-particle AMG run; ``long_inset``: its window's inset (``one``)."""
     if sizes is None:
         sizes = [500] if ctx.tiny else ([2_000, 10_000] if ctx.quick else [10_000, 30_000, 100_000])
     steps = steps or (3 if ctx.tiny else 6)
@@ -246,11 +254,9 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
     for n in sizes:
         # at 100,000 the AMG run first: its long run matters more than the PARDISO steps
         for law, solver in CONFIGS if n < 100_000 else CONFIGS[::-1]:
-            k = steps
-            mm = 0.01
-            if n >= 100_000:
-                k = long_steps if solver == "amg" else steps
-                mm = long_max_move if solver == "amg" else 0.01
+            k, mm, inset = steps, 0.01, 0.0
+            if n >= 100_000 and solver == "amg":
+                k, mm, inset = long_steps, long_max_move, long_inset
             if only and (law, solver) not in only:
                 old = carried.get((n, law, solver), [])
                 rows += old
@@ -258,17 +264,16 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
                 if step:
                     results[(n, law, solver)] = dict(n=int(old[0]["n"]), step=step[0])
                 continue
-            if (n, law, solver, k) in done and done[(n, law, solver, k)].get(
-                "max_move", 0.01
-            ) == mm:
-                r = done[(n, law, solver, k)]
+            prev = done.get((n, law, solver, k), {})
+            if prev and (prev.get("max_move", 0.01), prev.get("inset", 0.0)) == (mm, inset):
+                r = prev
             elif summary_only:
                 if (n, law, solver, k) not in partial:
                     continue
                 r = partial[(n, law, solver, k)]
             else:
                 t = time.perf_counter()
-                r = _child(n, law, solver, k, log, mm)
+                r = _child(n, law, solver, k, log, mm, inset)
                 r["seconds"] = time.perf_counter() - t
                 r["requested_n"], r["requested_steps"] = n, k
                 with open(ctx.file("jsonl", "runs"), "a") as fh:
@@ -429,14 +434,22 @@ def main(argv=None) -> int:
         "--long-max-move", type=float, default=0.01, help="max_move of the long 100,000 AMG run"
     )
     ap.add_argument(
+        "--long-inset",
+        type=float,
+        default=0.0,
+        help="measure the long 100,000 AMG run in a window this much inside the RVE on every "
+        "side (0.1: [0.2, 1.0]^3), so that it can reach 0.95 before the boundary rule",
+    )
+    ap.add_argument(
         "--summary-only",
         action="store_true",
         help="run nothing: summarise finished runs and the step log of the others",
     )
     args = ap.parse_args(argv)
     if args.one:
-        n, law, solver, steps, mm = args.one.split(",")
-        print(json.dumps(one(int(n), law, solver, int(steps), float(mm))), flush=True)
+        n, law, solver, steps, mm, *inset = args.one.split(",")
+        r = one(int(n), law, solver, int(steps), float(mm), float(inset[0]) if inset else 0.0)
+        print(json.dumps(r), flush=True)
         return 0
     headless()
     sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",")]
@@ -448,12 +461,13 @@ def main(argv=None) -> int:
         summary_only=args.summary_only,
         only=None if args.only is None else [tuple(c.split(":")) for c in args.only.split(",")],
         long_max_move=args.long_max_move,
+        long_inset=args.long_inset,
     )
     return 0
 
 
 def argparse_help() -> str:
-    return "internal: n,law,solver,steps,max_move of one run in this process (prints JSON)"
+    return "internal: n,law,solver,steps,max_move[,inset] of one run in this process (prints JSON)"
 
 
 if __name__ == "__main__":
