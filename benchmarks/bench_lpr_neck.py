@@ -32,12 +32,16 @@ This round's machine (AMD EPYC, 2 cores) ran them 3-5 times faster than the Inte
 rounds (the same calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 25.4 / 2.21,
 252 / 224 / 11.5 s).
 
-results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 50 --long-max-move 0.05
---out DIR`` (2026-12-20, load about 2, block-smoothed hierarchy): median 15.8 s a step
-(contacts + assembly + solve), 16 iterations (11-34), 6 hierarchy builds of 10.4-11.4 s, mean
-whole step 19.0 s, peak RSS 1.9 GB, V_V^S 0.5986 to 0.6248; its projection to 0.95 (639 steps,
-3.4 h) rests on 50 steps of a noisy (qmc) V_V^S. (Before, with pyamg's default smoothing: 17.9 s,
-18 iterations, builds of about 18 s, mean 22.3 s, 4.0 h; the round before that 41.7 s, 8.7 h.)
+results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 3000 --long-max-move 0.05
+--out DIR`` (2026-12-25, AMD EPYC, load 1-3: the tests ran beside it for 8 of its minutes), meant
+to go green to 0.95. It met the boundary rule instead, at step 456 and V_V^S 0.830 (0.597 at
+green): ``vs.pack(n)``'s RVE [0.1, 1.1]^3 lies only 0.089 inside the compact's outer surface,
+7 mean radii. 36.3 min for the call, median 3.82 s a step (contacts + assembly + solve), mean
+whole step 4.75 s, 13 iterations, 27 hierarchy builds, peak RSS 3.65 GB. The two 14,301-in-RVE
+runs of bench_lpr_neck_rve took 356 and 415 more steps from 0.83 to 0.95, which projects 812-871
+steps, 1.1-1.2 h, for a run with room (``--long-inset 0.1`` measures [0.2, 1.0]^3 and leaves it;
+the CSV's own projection, 692 steps and 0.91 h, is linear in the mean gain and too low). On the
+Xeon of earlier rounds 50 steps of this run took 15.8 s a step in the median (2026-12-20).
 """
 
 from __future__ import annotations
@@ -131,6 +135,7 @@ def one(
         first_solve=rows[0]["solve"] if rows else float("nan"),
         vv0=run.states[0].vv,
         vv=run.last.vv,
+        status=run.status,
         max_move=max_move,
         inset=inset,
         rebuilds=int(sum(r["setup"] > 0.2 * r["solve"] for r in rows if r["solver"] == "amg")),
@@ -371,6 +376,10 @@ def _long_rows(r, law, solver, n, common) -> list[dict]:
         f"({r.get('rebuilds', 'n/a')}) included",
         **common,
     )
+    why = []
+    if r.get("status") not in (None, "until_vv", "max_steps"):
+        why = [dict(name=f"status_{law}_{solver}_n{n}", value=r["status"], unit="",
+                    note=f"stopped at V_V^S {r['vv']:.4f}", **common)]  # fmt: skip
     if r["vv"] >= 0.95 and "seconds" in r:  # green to 0.95: its own time, not a projection
         hours = r["seconds"] / 3600
         return [
@@ -384,6 +393,7 @@ def _long_rows(r, law, solver, n, common) -> list[dict]:
     gain = r.get("gain", (r["vv"] - r["vv0"]) / r["steps"])
     left = (0.95 - r["vv"]) / gain + r["steps"] if gain > 0 else float("nan")
     return [
+        *why,
         dict(name=f"projected_steps_to_0.95_{law}_{solver}_n{n}", value=left, unit="steps",
              note=f"from the mean V_V^S gain over {r['steps']} steps at max_move {mm:g}",
              **common),
