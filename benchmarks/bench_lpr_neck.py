@@ -33,7 +33,7 @@ rounds (the same calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 
 252 / 224 / 11.5 s).
 
 results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 3000 --long-max-move 0.05
---out DIR`` (2026-12-25, AMD EPYC, load 1-3: the tests ran beside it for 8 of its minutes), meant
+--out DIR`` (2026-12-25, AMD EPYC, load 1-3: fresh-clone checks ran beside it for 11 of its minutes), meant
 to go green to 0.95. It met the boundary rule instead, at step 456 and V_V^S 0.830 (0.597 at
 green): ``vs.pack(n)``'s RVE [0.1, 1.1]^3 lies only 0.089 inside the compact's outer surface,
 7 mean radii. 36.3 min for the call, median 3.82 s a step (contacts + assembly + solve), mean
