@@ -33,15 +33,16 @@ rounds (the same calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 
 252 / 224 / 11.5 s).
 
 results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 3000 --long-max-move 0.05
---out DIR`` (2026-12-25, AMD EPYC, load 1-3: fresh-clone checks ran beside it for 11 of its minutes), meant
-to go green to 0.95. It met the boundary rule instead, at step 456 and V_V^S 0.830 (0.597 at
-green): ``vs.pack(n)``'s RVE [0.1, 1.1]^3 lies only 0.089 inside the compact's outer surface,
-7 mean radii. 36.3 min for the call, median 3.82 s a step (contacts + assembly + solve), mean
-whole step 4.75 s, 13 iterations, 27 hierarchy builds, peak RSS 3.65 GB. The two 14,301-in-RVE
-runs of bench_lpr_neck_rve took 356 and 415 more steps from 0.83 to 0.95, which projects 812-871
-steps, 1.1-1.2 h, for a run with room (``--long-inset 0.1`` measures [0.2, 1.0]^3 and leaves it;
-the CSV's own projection, 692 steps and 0.91 h, is linear in the mean gain and too low). On the
-Xeon of earlier rounds 50 steps of this run took 15.8 s a step in the median (2026-12-20).
+--out DIR`` (2026-12-25, AMD EPYC, load 1-3: fresh-clone checks ran beside it for 11 of its
+minutes), meant to go green to 0.95. It met the boundary rule instead, at step 456 and V_V^S
+0.830 (0.597 at green): ``vs.pack(n)``'s RVE [0.1, 1.1]^3 lies only 0.089 inside the compact's
+outer surface, 7 mean radii. 36.3 min for the call, median 3.82 s a step (contacts + assembly +
+solve), mean whole step 4.75 s, 13 iterations, 27 hierarchy builds, peak RSS 3.65 GB. The two
+14,301-in-RVE runs of bench_lpr_neck_rve took 356 and 415 more steps from 0.83 to 0.95, which
+projects 812-871 steps, 1.1-1.2 h, for a run with room (``--long-inset 0.1`` measures
+[0.2, 1.0]^3 and leaves it; the CSV's own projection, 692 steps and 0.91 h, is linear in the
+mean gain and too low). On the Xeon of earlier rounds 50 steps of this run took 15.8 s a step in
+the median (2026-12-20).
 """
 
 from __future__ import annotations
