@@ -51,7 +51,7 @@ import numpy as np
 
 from ._common import Run, context, headless, parser, write_csv
 from .bench_lpr_neck_paths import _path, plan
-from .bench_lpr_paths import _iso_at, _iso_path, _pack
+from .bench_lpr_paths import _at, _iso_at, _iso_path, _pack
 
 VOID_RADIUS = 0.08  # of a recipe given as a count alone
 AT = 0.80  # the V_V^S of the deficit-departure correlation
@@ -113,10 +113,9 @@ def run(ctx: Run, voids=((10, VOID_RADIUS),), n_seeds=None, first_seed=1, until=
                 deficit = green_vv - vs.sphere_measures(a, method="exact").vv
                 vv, sss, sec, steps, status = _path(a, "point", until)  # the reference law, direct
                 iv, isss = _iso_path(a, until)
-            mono = np.maximum.accumulate(vv)
             dep = {}
             for g in grid[grid <= vv.max() + 1e-9]:
-                lpr_g, iso_g = float(np.interp(g, mono, sss)), float(_iso_at(iv, isss, g))
+                lpr_g, iso_g = float(_at(vv, sss, g)), float(_iso_at(iv, isss, g))
                 dep[float(g)] = lpr_g - iso_g
                 for model, val in (("lpr", lpr_g), ("isotropic", iso_g)):
                     table.append(

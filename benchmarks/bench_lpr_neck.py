@@ -167,13 +167,15 @@ def _from_log(log) -> dict:
         return out
     for line in log.read_text().splitlines():
         if line.startswith("# ") and "--one" in line:
-            n, law, solver, k, *mm = line.split("--one", 1)[1].split()[0].split(",")
-            cur = out.setdefault((int(n), law, solver, int(k), float(mm[0]) if mm else 0.01), [])
+            n, law, solver, k, *opt = line.split("--one", 1)[1].split()[0].split(",")
+            mm = float(opt[0]) if opt else 0.01
+            inset = float(opt[1]) if len(opt) > 1 else 0.0
+            cur = out.setdefault((int(n), law, solver, int(k), mm, inset), [])
             cur.clear()
         elif line.startswith("{") and cur is not None:
             cur.append(json.loads(line))
     res = {}
-    for (n, law, solver, k, mm), rows in out.items():
+    for (n, law, solver, k, mm, inset), rows in out.items():
         after = rows[1:] if len(rows) > 1 else rows
         if not after:
             continue
@@ -190,6 +192,7 @@ def _from_log(log) -> dict:
             mean_wall=float(np.mean([r["wall"] for r in after])),
             iterations=float(np.median([r["iterations"] for r in after])),
             max_move=mm,
+            inset=inset,
             rebuilds=int(sum(r["setup"] > 0.2 * r["solve"] for r in rows if r["solver"] == "amg")),
             vv0=float("nan"),
             vv=rows[-1]["vv"],
@@ -377,10 +380,6 @@ def _long_rows(r, law, solver, n, common) -> list[dict]:
         f"({r.get('rebuilds', 'n/a')}) included",
         **common,
     )
-    why = []
-    if r.get("status") not in (None, "until_vv", "max_steps"):
-        why = [dict(name=f"status_{law}_{solver}_n{n}", value=r["status"], unit="",
-                    note=f"stopped at V_V^S {r['vv']:.4f}", **common)]  # fmt: skip
     if r["vv"] >= 0.95 and "seconds" in r:  # green to 0.95: its own time, not a projection
         hours = r["seconds"] / 3600
         return [
@@ -391,6 +390,10 @@ def _long_rows(r, law, solver, n, common) -> list[dict]:
                  note="the whole call: packing, every step and its V_V^S measure", target=3.0,
                  passed=bool(hours < 3.0), **common),
         ]  # fmt: skip
+    why = []  # a run that ended before 0.95 for another reason than max_steps says why
+    if r.get("status") not in (None, "until_vv", "max_steps"):
+        why = [dict(name=f"status_{law}_{solver}_n{n}", value=r["status"], unit="",
+                    note=f"stopped at V_V^S {r['vv']:.4f}", **common)]  # fmt: skip
     gain = r.get("gain", (r["vv"] - r["vv0"]) / r["steps"])
     left = (0.95 - r["vv"]) / gain + r["steps"] if gain > 0 else float("nan")
     return [

@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from ._common import Run, context, headless, parser, print_rows
-from .bench_lpr_paths import _iso_at
+from .bench_lpr_paths import departure
 from .bench_tessellation_paths import _spread
 
 BOX = 1.4  # the default box; the RVE is the Compact's default, the unit cube at its centre
@@ -179,9 +179,8 @@ def run(
     top = max(z["until"], run.last.vv)  # a resumed run may be past ``until``
     iso = vs.densification_curve(green, vv=np.linspace(green_vv, top, 25)[1:], method="exact")
     iso_path = np.r_[[lpr_path[0]], np.c_[iso.column("spheres_vv"), iso.column("spheres_sss")]]
-    mono = np.maximum.accumulate(lpr_path[:, 0])
     for g in np.round(np.arange(0.65, run.last.vv + 1e-9, 0.05), 2):
-        d = np.interp(g, mono, lpr_path[:, 1]) - _iso_at(iso_path[:, 0], iso_path[:, 1], g)
+        d = departure(lpr_path, iso_path, g)
         rows.append(
             dict(
                 name=f"{tag}: Sbar_SS(LPR neck) - Sbar_SS(isotropic) at V_V^S {g:.2f}",
@@ -228,9 +227,7 @@ def _figures(ctx, tag, lpr_path, iso_path, maps, vvs):
     # the departure is a few per cent of Sbar_SS: beside the paths, it is drawn on its own
     lo, hi = max(lpr_path[0, 0], iso_path[0, 0]), min(lpr_path[:, 0].max(), iso_path[-1, 0])
     g = np.linspace(lo, hi, 200)
-    mono = np.maximum.accumulate(lpr_path[:, 0])
-    dep = np.interp(g, mono, lpr_path[:, 1]) - _iso_at(iso_path[:, 0], iso_path[:, 1], g)
-    ax2.plot(g, dep, "-", color="C2")
+    ax2.plot(g, departure(lpr_path, iso_path, g), "-", color="C2")
     ax2.axhline(0.0, color="0.6", lw=0.8)
     ax2.set_xlabel("V_V^S")
     ax2.set_ylabel("Sbar_SS(LPR) - Sbar_SS(isotropic)")
@@ -283,12 +280,11 @@ def summary(ctx: Run) -> list[dict]:
             for r in csv.DictReader(fh):
                 paths.setdefault(r["path"], []).append((float(r["vv"]), float(r["sss"])))
         lpr, iso = (np.array(paths[k]) for k in ("LPR neck", "isotropic"))
-        mono = np.maximum.accumulate(lpr[:, 0])
         seeds[tag] = {}
         for g in grid:
-            if g > mono[-1] + 1e-9:
+            if g > lpr[:, 0].max() + 1e-9:
                 continue
-            d = float(np.interp(g, mono, lpr[:, 1]) - _iso_at(iso[:, 0], iso[:, 1], g))
+            d = float(departure(lpr, iso, g))
             seeds[tag][g] = d
             row = dict(name=f"{tag}: departure at V_V^S {g:.2f}", value=d, unit="")
             if g in ref["mean"]:

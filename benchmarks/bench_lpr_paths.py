@@ -125,6 +125,13 @@ def _iso_at(vv, y, grid):
     return PchipInterpolator(vv, y)(np.clip(grid, vv[0], vv[-1]))
 
 
+def departure(lpr, iso, grid):
+    """Sbar_SS(LPR) - Sbar_SS(iso) at grid values of V_V^S; each path an (m, 2) array of
+    (V_V^S, Sbar_SS), the LPR one read as :func:`_at`, the isotropic one as :func:`_iso_at`."""
+    lpr, iso = np.asarray(lpr, dtype=float), np.asarray(iso, dtype=float)
+    return _at(lpr[:, 0], lpr[:, 1], grid) - _iso_at(iso[:, 0], iso[:, 1], grid)
+
+
 def _compare(rows, label, vv, sss, iso, sigma, grid):
     """Rows comparing one LPR path with the isotropic one, on the grid points it reached."""
     reached = float(np.max(vv))
@@ -132,7 +139,7 @@ def _compare(rows, label, vv, sss, iso, sigma, grid):
     on = grid <= reached + 1e-9
     if not on.any():
         return
-    d = _at(vv, sss, grid[on]) - _iso_at(*iso, grid[on])
+    d = departure(np.column_stack([vv, sss]), np.column_stack(iso), grid[on])
     z = d / np.maximum(sigma[on], 1e-12)
     for g, dg, zg in zip(grid[on], d, z):
         rows.append(

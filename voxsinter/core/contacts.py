@@ -151,7 +151,7 @@ def _candidate_pairs(centers: np.ndarray, radii: np.ndarray, skin: float) -> np.
     edge = float(np.quantile(radii, _CLASS_QUANTILE))
     big = radii > edge
     rmax = float(radii.max())
-    if rmax <= _CLASS_GAIN * edge or big.all() or not big.any():
+    if rmax <= _CLASS_GAIN * edge:  # also when every radius is equal: no big class
         return close_pairs(centers, 2.0 * rmax + skin)
     small_idx, big_idx = np.flatnonzero(~big), np.flatnonzero(big)
     small_tree, big_tree = cKDTree(centers[small_idx]), cKDTree(centers[big_idx])
