@@ -26,22 +26,26 @@ the compact's outer surface while it shrinks) and on the same compact with agglo
   (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
   converged in dt.
 
-Measured (results/lpr_paths.csv, 2026-12-13): all four runs reach 0.95, in 205-335 s. Paired
-departure over 6 seeds: agglomerated -0.008 (0.70), -0.020 (0.80), -0.029 (0.90), t -2.8 to
--3.5 from 0.70 to 0.90 (5 degrees of freedom), back to -0.004 at 0.95: LPR fills the voids with
-less grain boundary than isotropic shrinkage. Plain: -0.001 to -0.0027, within 0.94 sigma of
-the isotropic path's spread (small but systematic: t -4.3 at 0.80), a tenth of the agglomerated
-departure. mu_t 0.01 and 0.1 differ by < 0.0003. dt check: 1.7e-5. (With the RVE
-[0.2, 1.2]^3 and a bounding-box stop, the agglomerated runs had peaked at 0.909: the compact's
-looser surface layer entered the RVE.)
+Measured (results/lpr_paths_mc.csv, 2026-12-13, on compacts of ``--packer mc``, the potential
+Monte Carlo that was ``vs.pack``'s default until 2026-12-16; isotropic paths re-read by PCHIP with
+``--reanalyse`` on 2026-12-25): all four runs reach 0.95, in 205-335 s. Paired departure over 6
+seeds: agglomerated -0.008 (0.70), -0.020 (0.80), -0.029 (0.90), t -2.7 to -3.4 from 0.70 to 0.90
+(5 degrees of freedom), back to -0.004 at 0.95: LPR fills the voids with less grain boundary than
+isotropic shrinkage. Plain: -0.001 to -0.0025, within 0.88 sigma of the isotropic path's spread
+(small but systematic: t -3.9 at 0.80), a tenth of the agglomerated departure. mu_t 0.01 and 0.1
+differ by < 0.0003. dt check: 1.7e-5. (With the RVE [0.2, 1.2]^3 and a bounding-box stop, the
+agglomerated runs had peaked at 0.909: the compact's looser surface layer entered the RVE.)
 
 Writes lpr_paths.csv (summary rows), lpr_paths_curves.csv (every path) and lpr_paths.png (the
-six paths in one figure). ``--quick``: 400 spheres, paths to 0.75, a 300-sphere dt check (in
-benchmarks/results/quick/); ``--tiny``: 150 spheres, paths to 0.70.
+six paths in one figure); with ``--packer mc``, lpr_paths_mc*. ``--reanalyse`` refuses stored
+paths that did not start from the compacts packed here (their green V_V^S must match).
+``--quick``: 400 spheres, paths to 0.75, a 300-sphere dt check (in benchmarks/results/quick/);
+``--tiny``: 150 spheres, paths to 0.70.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 
@@ -58,13 +62,15 @@ MAX_MOVE = 0.05
 RVE = np.array([[0.3, 0.3, 0.3], [1.1, 1.1, 1.1]])
 
 
-def _pack(n_wanted, seed):
-    """About ``n_wanted`` spheres placed in the 1.4 box (one pilot run sets the request)."""
+def _pack(n_wanted, seed, method="roll"):
+    """About ``n_wanted`` spheres placed in the 1.4 box by ``vs.pack(method=method)`` (one pilot
+    run sets the request)."""
     import voxsinter as vs
 
-    c = vs.pack(n_wanted, box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
+    kw = dict(box=1.4, cv=0.24, mean_overlap=0.005, rng=seed, method=method)
+    c = vs.pack(n_wanted, **kw)
     if abs(c.n - n_wanted) > 0.01 * n_wanted:
-        c = vs.pack(round(n_wanted**2 / c.n), box=1.4, cv=0.24, mean_overlap=0.005, rng=seed)
+        c = vs.pack(round(n_wanted**2 / c.n), **kw)
     return c.replace(rve=RVE)
 
 
@@ -193,9 +199,22 @@ def _load_previous(ctx: Run):
     return {k: np.array(v).T for k, v in paths.items()}, keep
 
 
-def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
+def _same_green(previous, label, iso_path):
+    """Refuse a stored LPR path that did not start from this compact: its green state must be
+    the first node of the isotropic path computed here (both exact measures of the same RVE)."""
+    stored, here = previous[label][0][0], iso_path[0][0]
+    if abs(stored - here) > 1e-12:
+        raise SystemExit(
+            f"--reanalyse: the stored path {label!r} starts at V_V^S {stored:.10f}, the compact "
+            f"packed here at {here:.10f}: the runs in that folder were made on other compacts "
+            "(another packer or version); run without --reanalyse, or pick the matching --packer"
+        )
+
+
+def run(ctx: Run, reanalyse: bool = False, packer: str = "roll") -> list[dict]:
     """Run the benchmark; ``reanalyse``: reuse the LPR paths and timings of the last run and
-    recompute only the isotropic paths, their seed spread and the comparison."""
+    recompute only the isotropic paths, their seed spread and the comparison; ``packer``: the
+    ``vs.pack`` method of the green compacts."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,7 +236,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
 
     green = {}
     for seed in seeds:
-        c = _pack(n, seed)
+        c = _pack(n, seed, packer)
         green[("plain", seed)] = c
         green[("agglomerated", seed)] = _agglomerated(c, seed)
     for kind in ("plain", "agglomerated"):
@@ -266,6 +285,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
             c = green[(kind, seeds[0])]
             label = f"LPR {kind}, mu_t={mu_t:g}"
             if label in previous:
+                _same_green(previous, label, iso[kind])
                 vv, sss = previous[label]
             else:
                 vv, sss, sec, steps, status, solve = _lpr_path(c, mu_t, until, MAX_MOVE)
@@ -298,6 +318,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
                 f", seed {seed}" if seed != seeds[0] else ""
             )
             if label in previous:
+                _same_green(previous, label, iso_seed[(kind, seed)])
                 vv, sss = previous[label]
             else:
                 vv, sss, sec, steps, status, _ = _lpr_path(green[(kind, seed)], MU_TS[0], until,
@@ -352,7 +373,7 @@ def run(ctx: Run, reanalyse: bool = False) -> list[dict]:
     if reanalyse:
         rows += [r for r in timing if r["name"].startswith("dt ")]
     else:
-        small = _pack(150 if tiny else (300 if quick else 1500), 4)
+        small = _pack(150 if tiny else (300 if quick else 1500), 4, packer)
         a = _lpr_path(small, MU_TS[0], until, MAX_MOVE)
         b = _lpr_path(small, MU_TS[0], until, MAX_MOVE / 2)
         lo = max(a[0][0], b[0][0])
@@ -424,9 +445,19 @@ def main(argv=None) -> int:
         help="reuse the LPR paths and timings of the last run (same folder); redo the isotropic "
         "side",
     )
+    ap.add_argument(
+        "--packer",
+        choices=("roll", "mc"),
+        default="roll",
+        help="vs.pack method of the green compacts (default roll, vs.pack's default); mc writes "
+        "lpr_paths_mc*",
+    )
     args = ap.parse_args(argv)
     headless()
-    run(context(args, __file__), reanalyse=args.reanalyse)
+    ctx = context(args, __file__)
+    if args.packer != "roll":
+        ctx = dataclasses.replace(ctx, name=f"{ctx.name}_{args.packer}")
+    run(ctx, reanalyse=args.reanalyse, packer=args.packer)
     return 0
 
 

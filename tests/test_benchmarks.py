@@ -633,3 +633,19 @@ def test_isotropic_path_interpolation_follows_a_convex_path():
     v2 = np.r_[nodes[:3], nodes[2], nodes[3:]]
     np.testing.assert_allclose(_iso_at(v2, f(v2), grid), _iso_at(nodes, f(nodes), grid))
     assert _iso_at(nodes, f(nodes), np.array([0.5, 1.0])).tolist() == [f(0.58), f(0.95)]
+
+
+def test_lpr_paths_reanalyse_refuses_paths_of_another_compact():
+    # --reanalyse pairs stored LPR paths with isotropic paths computed anew: a stored path whose
+    # green state is not the new compact's (another packer, another version) must be refused
+    import numpy as np
+    import pytest
+
+    from benchmarks.bench_lpr_paths import _same_green
+
+    iso = (np.array([0.5994495514610295, 0.62]), np.array([0.0035, 0.02]))
+    same = {"LPR plain": np.array([[0.5994495514610295, 0.61], [0.0035, 0.01]])}
+    _same_green(same, "LPR plain", iso)  # the same green state: accepted
+    other = {"LPR plain": np.array([[0.5989841947972045, 0.61], [0.0033, 0.01]])}
+    with pytest.raises(SystemExit, match=r"LPR plain.*other compacts"):
+        _same_green(other, "LPR plain", iso)
