@@ -38,8 +38,14 @@ read by PCHIP since 2026-12-25): an eighth to two fifths of item 6's (25 voids: 
 -0.029). ``--voids 10,3@0.156`` (2026-12-25, the same way, 107-169 s a run): holes of 4 mean
 radii at the deficit 0.024 (s 0.015) depart by +0.0006 (0.70), +0.0012 (0.80), +0.0004 (0.85),
 -0.0019 (0.90), t -0.2 to 0.6; paired against the 10 voids of the same seeds, +0.0015 to +0.0090
-at 0.70-0.90, t 0.6-1.4: no effect of the hole size that 6 seeds resolve. Per seed the departure
-at 0.80 goes with the deficit (r -0.40, p 0.19, 12 runs).
+at 0.70-0.90, t 0.6-1.4: no effect of the hole size that 6 seeds resolve. ``--voids
+10,3@0.156,25,0 --resume`` (2026-12-25, 94-185 s a run): item 6's own recipe (25) and the plain
+compacts (0) on the same roll-packed compacts. Item 6's runs (bench_lpr_paths --packer mc) were
+packed by the Monte Carlo; on these the 25 voids take 0.052 (s 0.024) of the green V_V^S and
+depart by -0.0066 (0.70), -0.0164 (0.80), -0.0234 (0.90), +0.0015 (0.95), t -2.2 to -2.5 from 0.70
+to 0.90, within the spread of item 6's -0.008 to -0.029 (Welch t 0.3-0.5); the plain ones by
++0.0001 to -0.0017 (|t| <= 1.1). Over all 24 runs the departure at 0.80 goes with the deficit
+(Pearson r -0.75, p 2e-5; Spearman -0.58, p 0.003; without the one run at 0.095, r -0.54).
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ as many per volume as 25 in the 1.4 box; its files are tagged ``box1p6seedS``.
 
 Every call ends with the summary (``--summary`` alone runs nothing else): every realization's
 Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere agglomerated departure of
-docs/model.md §11 item 6 (lpr_paths_mc_curves.csv of the same folder, when there) and its 95%
+docs/model.md §11 item 6 (lpr_paths_curves.csv of the same folder, when there) and its 95%
 prediction interval for one new realization (lpr_neck_rve.csv and lpr_neck_rve.png).
 
 Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
@@ -262,7 +262,7 @@ def summary(ctx: Run) -> list[dict]:
     from scipy import stats
 
     ref: dict[str, dict[float, float]] = {"mean": {}, "std": {}}
-    ref_file = ctx.out / "lpr_paths_mc_curves.csv"
+    ref_file = ctx.out / "lpr_paths_curves.csv"
     if ref_file.exists():
         with open(ref_file, newline="") as fh:
             for r in csv.DictReader(fh):
