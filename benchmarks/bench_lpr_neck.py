@@ -32,17 +32,18 @@ This round's machine (AMD EPYC, 2 cores) ran them 3-5 times faster than the Inte
 rounds (the same calls on 2026-12-19/20 at load 2-4: 2.39 / 3.82 / 1.21, 22.1 / 25.4 / 2.21,
 252 / 224 / 11.5 s).
 
-results/lpr_neck_long.csv: ``--only neck:amg --sizes 100000 --long 3000 --long-max-move 0.05
---out DIR`` (2026-12-25, AMD EPYC, load 1-3: fresh-clone checks ran beside it for 11 of its
-minutes), meant to go green to 0.95. It met the boundary rule instead, at step 456 and V_V^S
-0.830 (0.597 at green): ``vs.pack(n)``'s RVE [0.1, 1.1]^3 lies only 0.089 inside the compact's
-outer surface, 7 mean radii. 36.3 min for the call, median 3.82 s a step (contacts + assembly +
-solve), mean whole step 4.75 s, 13 iterations, 27 hierarchy builds, peak RSS 3.65 GB. The two
-14,301-in-RVE runs of bench_lpr_neck_rve took 356 and 415 more steps from 0.83 to 0.95, which
-projects 812-871 steps, 1.1-1.2 h, for a run with room (``--long-inset 0.1`` measures
-[0.2, 1.0]^3 and leaves it; the CSV's own projection, 692 steps and 0.91 h, is linear in the
-mean gain and too low). On the Xeon of earlier rounds 50 steps of this run took 15.8 s a step in
-the median (2026-12-20).
+results/lpr_neck_long.csv, .png and .log: ``--only neck:amg --sizes 100000 --long 3000
+--long-max-move 0.05 --long-inset 0.1 --out DIR`` (2026-12-25, AMD EPYC, one thread, the other
+core busy with other LPR benchmarks). It went green to V_V^S 0.95 in one run: 781 steps, 1.18 h
+(the sum of the steps' wall times; packing 5 s more), median 4.33 s a step (13 iterations), mean
+whole step 5.44 s, 95 hierarchy builds, no direct fallback. (That run was made before a long run
+stopped at 0.95 by itself: it went on past it and was stopped by hand at step 798, so its CSV
+comes from ``--summary-only``, which reads the step log up to the first step at 0.95, and it has
+no peak RSS.) Up to 0.88 a step took 4.58 s on average, from 0.88 on 7.82 s: the iterations
+alternate about 26 / 12 from step to step. The run before it, without the inset, met the
+boundary rule at step 456 and V_V^S 0.830 after 36.3 min (peak RSS 3.65 GB): ``vs.pack(n)``'s
+RVE [0.1, 1.1]^3 lies only 7 mean radii inside the compact's outer surface. On the Xeon of
+earlier rounds 50 steps of this run took 15.8 s a step in the median (2026-12-20).
 """
 
 from __future__ import annotations
@@ -83,6 +84,7 @@ def one(
         contact_law=law,
         solver=solver,
         max_steps=steps,
+        until_vv=0.95,  # where a long run stops, as a user's would; short runs stop well before
         max_move=max_move,
         vv_method="qmc",
         n_points=2**16,
@@ -157,12 +159,11 @@ def _done(path):
     return out
 
 
-def _from_log(log) -> dict:
-    """Runs still going (or stopped) when the summary is written: their steps so far, read from
-    the per-step log, summarised as a finished run would be (``steps`` says how many)."""
-    import numpy as np
-
-    out, cur = {}, None
+def _log_runs(log) -> dict:
+    """The per-step rows of each run in the step log, by (n, law, solver, steps, max_move,
+    inset); a run started again replaces its earlier rows."""
+    out: dict = {}
+    cur = None
     if not log.exists():
         return out
     for line in log.read_text().splitlines():
@@ -174,8 +175,60 @@ def _from_log(log) -> dict:
             cur.clear()
         elif line.startswith("{") and cur is not None:
             cur.append(json.loads(line))
+    return out
+
+
+def _long_figure(log, path) -> bool:
+    """V_V^S against hours, and the wall time and iterations of every step, of the long
+    100,000-particle AMG runs in the step log (those of more than 50 steps); False if none."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    runs = {k: v for k, v in _log_runs(log).items() if k[0] >= 100_000 and len(v) > 50}
+    if not runs:
+        return False
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for (_n, law, solver, _k, mm, inset), rows in runs.items():
+        hours = np.cumsum([r["wall"] for r in rows]) / 3600
+        label = f"{law} {solver}, max_move {mm:g}, window inset {inset:g}"
+        ax.plot(hours, [r["vv"] for r in rows], lw=1.2, label=label)
+        steps = [r["step"] for r in rows]
+        ax2.plot(steps, [r["wall"] for r in rows], lw=0.6, color="tab:blue")
+        ax3 = ax2.twinx()
+        ax3.plot(steps, [r["iterations"] for r in rows], lw=0.6, color="tab:orange", alpha=0.6)
+        ax3.set_ylabel("CG iterations", color="tab:orange")
+    ax.axhline(0.95, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("hours (sum of the steps' wall times)")
+    ax.set_ylabel("V_V^S of the window (qmc, 2^16 points)")
+    ax.set_title("100,000 particles from green", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax2.set_xlabel("step")
+    ax2.set_ylabel("wall time of the step, s", color="tab:blue")
+    ax2.set_title("per step (a new AMG hierarchy costs a set-up; a kept one, iterations)",
+                  fontsize=10)  # fmt: skip
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _from_log(log) -> dict:
+    """Runs still going (or stopped) when the summary is written: their steps so far, read from
+    the per-step log, summarised as a finished run would be (``steps`` says how many). A run
+    that got to V_V^S 0.95 is read up to the first step there, as ``until_vv`` would stop it, and
+    its ``seconds`` are the sum of those steps' wall times."""
+    import numpy as np
+
     res = {}
-    for (n, law, solver, k, mm, inset), rows in out.items():
+    for (n, law, solver, k, mm, inset), rows in _log_runs(log).items():
+        reached = [i for i, r in enumerate(rows) if r["vv"] >= 0.95]
+        if reached:
+            rows = rows[: reached[0] + 1]
         after = rows[1:] if len(rows) > 1 else rows
         if not after:
             continue
@@ -200,6 +253,13 @@ def _from_log(log) -> dict:
             gain=(rows[-1]["vv"] - rows[0]["vv"]) / (len(rows) - 1) if len(rows) > 1 else 0.0,
             note=f"unfinished: {len(rows)} of {k} steps (read from the step log)",
         )
+        if reached:
+            res[(n, law, solver, k)].update(
+                seconds=float(sum(r["wall"] for r in rows)),
+                seconds_note="the sum of the steps' wall times in the step log (packing and "
+                "start-up not included)",
+                note=f"green to 0.95 in {len(rows)} steps (read from the step log)",
+            )
     return res
 
 
@@ -364,6 +424,7 @@ def run(ctx: Run, sizes=None, steps=None, long_steps=None, summary_only=False, o
             )
     write_csv(ctx.file("csv"), rows)
     _figure(results, ctx.file("png"))
+    _long_figure(log, ctx.file("png", "long"))
     return rows
 
 
@@ -387,7 +448,9 @@ def _long_rows(r, law, solver, n, common) -> list[dict]:
                  unit="steps", note=f"max_move {mm:g}", **common),
             mean,
             dict(name=f"hours_green_to_0.95_{law}_{solver}_n{n}", value=hours, unit="h",
-                 note="the whole call: packing, every step and its V_V^S measure", target=3.0,
+                 note=r.get("seconds_note",
+                            "the whole call: packing, every step and its V_V^S measure"),
+                 target=3.0,
                  passed=bool(hours < 3.0), **common),
         ]  # fmt: skip
     why = []  # a run that ended before 0.95 for another reason than max_steps says why

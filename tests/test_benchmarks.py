@@ -649,3 +649,25 @@ def test_lpr_paths_reanalyse_refuses_paths_of_another_compact():
     other = {"LPR plain": np.array([[0.5989841947972045, 0.61], [0.0033, 0.01]])}
     with pytest.raises(SystemExit, match=r"LPR plain.*other compacts"):
         _same_green(other, "LPR plain", iso)
+
+
+def test_lpr_neck_step_log_of_a_run_past_095_is_read_to_its_first_step_there(tmp_path):
+    # a long run that went on past V_V^S 0.95 is summarised as until_vv would have stopped it:
+    # its steps and seconds are those up to the first step that measured 0.95 or more
+    import json
+
+    from benchmarks.bench_lpr_neck import _from_log
+
+    vv = [0.60, 0.80, 0.949, 0.951, 0.948, 0.953]
+    walls = [5.0, 4.0, 6.0, 7.0, 8.0, 9.0]
+    log = tmp_path / "lpr_neck.log"
+    lines = ["# python -m benchmarks.bench_lpr_neck --one 100000,neck,amg,3000,0.05,0.1"]
+    for i, (v, w) in enumerate(zip(vv, walls), start=1):
+        step = dict(step=i, vv=v, wall=w, contacts=0.1, assembly=0.2, solve=w - 0.5, setup=0.1,
+                    iterations=10 + i, solver="amg", backend="amg", residual=1e-9)  # fmt: skip
+        lines.append(json.dumps(step))
+    log.write_text("\n".join(lines) + "\n")
+    r = _from_log(log)[(100000, "neck", "amg", 3000)]
+    assert r["steps"] == 4 and r["vv"] == 0.951
+    assert r["seconds"] == 5.0 + 4.0 + 6.0 + 7.0
+    assert r["inset"] == 0.1 and r["max_move"] == 0.05
