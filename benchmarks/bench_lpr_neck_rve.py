@@ -30,8 +30,9 @@ as many per volume as 25 in the 1.4 box; its files are tagged ``box1p6seedS``.
 
 Every call ends with the summary (``--summary`` alone runs nothing else): every realization's
 Sbar_SS(LPR neck) - Sbar_SS(isotropic) beside the 5,000-sphere agglomerated departure of
-docs/model.md §11 item 6 (lpr_paths_curves.csv of the same folder, when there) and its 95%
-prediction interval for one new realization (lpr_neck_rve.csv and lpr_neck_rve.png).
+docs/model.md §11 item 6 (lpr_paths_curves.csv of the same folder, when there: item 6's recipe
+on vs.pack's roll packing, as here) and its 95% prediction interval for one new realization
+(lpr_neck_rve.csv and lpr_neck_rve.png).
 
 Quick: 3,000 spheres in the box, to 0.85; tiny: 800, to 0.75. Writes, per realization,
 lpr_neck_rve_seedS.csv, lpr_neck_rve_seedS_paths.csv (both paths), lpr_neck_rve_seedS_paths.png
@@ -43,8 +44,9 @@ and 2 (2026-12-25): 55,311 and 55,667 spheres, 765 and 879 steps to 0.95 in 49 a
 Departure at V_V^S 0.70 / 0.80 / 0.90 (0.95): seed 1 -0.0008 / -0.0007 / +0.0103, seed 2 +0.0024 /
 +0.0069 / +0.0180; box 1.6: seed 1 -0.0013 / -0.0049 / -0.0038 (+0.0128), seed 2 +0.0018 /
 +0.0087 / +0.0278 (+0.0518). The four together: +0.0005 / +0.0025 / +0.0131 (s 0.0018 / 0.0064
-/ 0.0133), against item 6 Welch t 3.0-3.5 (p 0.01-0.02). Spread of log10 CA/SA at 0.75, LPR over
-isotropic: 0.99, 0.99, 1.02 (seed 2; box 1.6 seeds 1, 2).
+/ 0.0133), against item 6's recipe on the same (roll) packer Welch t 2.4-2.9 (p 0.02-0.05;
+against item 6's Monte Carlo-packed compacts, results/lpr_paths_mc_curves.csv, 3.0-3.5). Spread
+of log10 CA/SA at 0.75, LPR over isotropic: 0.99, 0.99, 1.02 (seed 2; box 1.6 seeds 1, 2).
 """
 
 from __future__ import annotations

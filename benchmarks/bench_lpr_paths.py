@@ -26,6 +26,14 @@ the compact's outer surface while it shrinks) and on the same compact with agglo
   (largest Sbar_SS difference at equal V_V^S), so the 5,000-sphere paths are known to be
   converged in dt.
 
+Measured (results/lpr_paths.csv, 2026-12-25, ``vs.pack``'s drop and roll; AMD EPYC, one core,
+the other busy): all four runs reach 0.95, in 100-142 s (the ten more seeds' 92-268 s). Paired
+departure over 6 seeds: agglomerated -0.0066 (0.70), -0.0164 (0.80), -0.0234 (0.90), t -2.2 to
+-2.5 from 0.70 to 0.90, +0.0015 at 0.95; plain +0.0001 to -0.0017, |t| <= 1.1. mu_t 0.01 and
+0.1 differ by < 0.0005 (249 / 249 and 359 / 357 steps). dt check (1,482 spheres): 1.1e-5. The
+paired rows equal those of bench_lpr_agglomeration ``--voids 25,0`` on the same compacts to
+every printed digit.
+
 Measured (results/lpr_paths_mc.csv, 2026-12-13, on compacts of ``--packer mc``, the potential
 Monte Carlo that was ``vs.pack``'s default until 2026-12-16; isotropic paths re-read by PCHIP with
 ``--reanalyse`` on 2026-12-25): all four runs reach 0.95, in 205-335 s. Paired departure over 6
