@@ -213,13 +213,14 @@ def test_run_names_files_by_script_and_mode(tmp_path):
 
 @pytest.mark.parametrize("folder", ["results", "results/quick"])
 def test_committed_result_files_follow_the_naming_scheme(folder):
-    """Every committed result file is <script>[_<what>].csv|png|md (or summary.md), with the
-    same names in full and quick mode (the folder tells the mode)."""
+    """Every committed result file is <script>[_<what>].csv|png|md|log (or summary.md; a .log
+    is a benchmark's own step log), with the same names in full and quick mode (the folder tells
+    the mode)."""
     d = BENCH / folder
     files = sorted(p.name for p in d.iterdir() if p.is_file() and not p.name.startswith("."))
     assert "summary.md" in files
     pattern = re.compile(
-        rf"^({'|'.join(sorted(SCRIPTS, key=len, reverse=True))})(_[a-z0-9_]+)?\.(csv|png|md)$"
+        rf"^({'|'.join(sorted(SCRIPTS, key=len, reverse=True))})(_[a-z0-9_]+)?\.(csv|png|md|log)$"
     )
     bad = [f for f in files if f != "summary.md" and not pattern.match(f)]
     assert not bad
