@@ -178,9 +178,17 @@ def _log_runs(log) -> dict:
     return out
 
 
+def _to_095(rows) -> tuple[list, bool]:
+    """A run's step rows up to its first step at V_V^S 0.95, where ``until_vv`` stops it, and
+    whether it got there."""
+    first = next((k for k, r in enumerate(rows) if r["vv"] >= 0.95), None)
+    return (rows, False) if first is None else (rows[: first + 1], True)
+
+
 def _long_figure(log, path) -> bool:
     """V_V^S against hours, and the wall time and iterations of every step, of the long
-    100,000-particle AMG runs in the step log (those of more than 50 steps); False if none."""
+    100,000-particle AMG runs in the step log (those of more than 50 steps), each to its first
+    step at 0.95 as the CSV reads it; False if none."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -191,15 +199,16 @@ def _long_figure(log, path) -> bool:
     if not runs:
         return False
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
-    for (_n, law, solver, _k, mm, inset), rows in runs.items():
+    ax3 = ax2.twinx()  # the iterations on the right-hand axis of the per-step panel
+    for (_n, law, solver, _k, mm, inset), steps_logged in runs.items():
+        rows, _ = _to_095(steps_logged)
         hours = np.cumsum([r["wall"] for r in rows]) / 3600
         label = f"{law} {solver}, max_move {mm:g}, window inset {inset:g}"
         ax.plot(hours, [r["vv"] for r in rows], lw=1.2, label=label)
         steps = [r["step"] for r in rows]
         ax2.plot(steps, [r["wall"] for r in rows], lw=0.6, color="tab:blue")
-        ax3 = ax2.twinx()
         ax3.plot(steps, [r["iterations"] for r in rows], lw=0.6, color="tab:orange", alpha=0.6)
-        ax3.set_ylabel("CG iterations", color="tab:orange")
+    ax3.set_ylabel("CG iterations", color="tab:orange")
     ax.axhline(0.95, color="k", lw=0.8, ls="--")
     ax.set_xlabel("hours (sum of the steps' wall times)")
     ax.set_ylabel("V_V^S of the window (qmc, 2^16 points)")
@@ -225,10 +234,8 @@ def _from_log(log) -> dict:
     import numpy as np
 
     res = {}
-    for (n, law, solver, k, mm, inset), rows in _log_runs(log).items():
-        reached = [i for i, r in enumerate(rows) if r["vv"] >= 0.95]
-        if reached:
-            rows = rows[: reached[0] + 1]
+    for (n, law, solver, k, mm, inset), steps_logged in _log_runs(log).items():
+        rows, reached = _to_095(steps_logged)
         after = rows[1:] if len(rows) > 1 else rows
         if not after:
             continue
